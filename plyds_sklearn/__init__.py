@@ -1,0 +1,26 @@
+"""plyds-sklearn: motion policies learned from demonstrations, with a proof of stability.
+
+The estimators fit a velocity field ``xdot = f(x)`` to demonstrated positions
+and velocities and follow scikit-learn's API (``fit`` / ``predict`` /
+``score``, ``get_params`` / ``set_params``, pipelines and model selection).
+:class:`PolynomialDSRegressor` proves inside ``fit`` that every trajectory
+converges to the attractor.
+
+Loaders live in :mod:`plyds_sklearn.datasets` and plots in
+:mod:`plyds_sklearn.plotting`; neither is imported here, so ``import
+plyds_sklearn`` stays fast and quiet.
+"""
+
+from ._polynomial_ds import PolynomialDSRegressor, PolynomialLyapunov
+from ._sos import Certificate
+from .exceptions import CertificateError
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Certificate",
+    "CertificateError",
+    "PolynomialDSRegressor",
+    "PolynomialLyapunov",
+    "__version__",
+]

@@ -1,0 +1,161 @@
+"""What every dynamical-system estimator of the package shares.
+
+:class:`DynamicalSystemMixin` validates demonstrations, fixes the attractor
+and the isotropic scale of the normalised coordinates
+``z = (x - attractor_) / scale_``, predicts velocities in the user's units
+from a ``_normalised_velocity(Z)`` hook, and integrates rollouts. An
+estimator then writes only its own mathematics.
+"""
+
+import numpy as np
+from sklearn.utils import check_array
+
+from ._rollout import rk4_rollout
+from .utils._sklearn import check_is_fitted, validate_data
+
+__all__ = ["DynamicalSystemMixin"]
+
+# rollouts cap the speed at this multiple of the fastest demonstrated speed
+_ROLLOUT_SPEED_FACTOR = 2.0
+
+
+class DynamicalSystemMixin:
+    """Mixin for estimators of a velocity field ``xdot = f(x)`` with an attractor.
+
+    Subclasses implement ``_normalised_velocity(Z)`` (velocities in
+    normalised units for normalised positions) and call
+    ``_validate_demonstrations`` at the start of ``fit``.
+
+    Fitted attributes set by ``_validate_demonstrations``: ``attractor_``,
+    ``scale_``, ``max_demo_speed_``, ``n_features_in_`` and, for DataFrames,
+    ``feature_names_in_``.
+    """
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = False
+        return tags
+
+    def _validate_demonstrations(self, X, y, sample_weight=None):
+        """Validate (X, y), set the normalisation, return ``(Z, Zdot, weights)``."""
+        X, y = validate_data(
+            self, X, y, multi_output=True, y_numeric=True, ensure_min_samples=2,
+            dtype=np.float64,
+        )
+        if y.ndim == 1 and X.shape[1] == 1:
+            y = y.reshape(-1, 1)
+        if y.shape != X.shape:
+            raise ValueError(
+                "y must have the same shape as X (one velocity per position); got "
+                f"X {X.shape} and y {y.shape}."
+            )
+        speeds = np.linalg.norm(y, axis=1)
+        if not np.any(speeds > 0):
+            raise ValueError(
+                "y (the velocities) is zero everywhere: there is no motion to learn."
+            )
+        weights = self._validate_sample_weight(sample_weight, X.shape[0])
+
+        if self.attractor is None:
+            attractor = np.zeros(X.shape[1])
+        else:
+            attractor = np.asarray(self.attractor, dtype=float).ravel()
+            if attractor.shape != (X.shape[1],) or not np.all(np.isfinite(attractor)):
+                raise ValueError(
+                    f"attractor must be a finite point with {X.shape[1]} coordinates "
+                    f"(one per column of X); got {self.attractor!r}."
+                )
+        scale = float(np.max(np.abs(X - attractor)))
+        if not scale > 0:
+            raise ValueError(
+                "every position in X is at the attractor: there is no motion to learn."
+            )
+        self.attractor_ = attractor
+        self.scale_ = scale
+        self.max_demo_speed_ = float(speeds.max())
+        return (X - attractor) / scale, y / scale, weights
+
+    @staticmethod
+    def _validate_sample_weight(sample_weight, n_samples):
+        if sample_weight is None:
+            return np.full(n_samples, 1.0 / n_samples)
+        weights = np.asarray(sample_weight, dtype=float)
+        if weights.shape != (n_samples,):
+            raise ValueError(
+                f"sample_weight must have shape ({n_samples},), one weight per "
+                f"sample; got {weights.shape}."
+            )
+        if not np.all(np.isfinite(weights)) or np.any(weights < 0):
+            raise ValueError("sample_weight must be finite and non-negative.")
+        if not weights.sum() > 0:
+            raise ValueError("sample_weight must have a positive sum.")
+        return weights / weights.sum()
+
+    def _validate_positions(self, X):
+        check_is_fitted(self)
+        X = validate_data(self, X, reset=False, dtype=np.float64)
+        return (X - self.attractor_) / self.scale_
+
+    def _velocity(self, X):
+        # velocity in user units at already-validated positions
+        return self.scale_ * self._normalised_velocity((X - self.attractor_) / self.scale_)
+
+    def predict(self, X):
+        """Velocity of the learned field at each position.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_dims)
+            Positions, in the units of the training data.
+
+        Returns
+        -------
+        y : ndarray of shape (n_samples, n_dims)
+            Velocities, in the units of the training data.
+        """
+        return self.scale_ * self._normalised_velocity(self._validate_positions(X))
+
+    def rollout(self, X0, *, dt, n_steps, max_speed=None):
+        """Integrate the learned field from one or more start positions.
+
+        Uses fourth-order Runge-Kutta with a fixed step on the speed-limited
+        field ``f(x) * min(1, max_speed / |f(x)|)``. The limit rescales time
+        only (same orbits, same convergence) and keeps the integration sound
+        far from the data, where a polynomial field grows quickly.
+
+        Parameters
+        ----------
+        X0 : array-like of shape (n_starts, n_dims) or (n_dims,)
+            Start positions.
+        dt : float
+            Time step, in the time units of the training velocities.
+        n_steps : int
+            Number of steps.
+        max_speed : float, default=None
+            Speed limit; ``None`` means twice the fastest demonstrated speed,
+            ``np.inf`` no limit.
+
+        Returns
+        -------
+        paths : ndarray of shape (n_starts, n_steps + 1, n_dims)
+            Positions at times ``0, dt, ..., n_steps * dt``.
+        """
+        check_is_fitted(self)
+        X0 = check_array(np.atleast_2d(X0), dtype=np.float64, input_name="X0")
+        if X0.shape[1] != self.n_features_in_:
+            raise ValueError(
+                f"X0 has {X0.shape[1]} coordinates, but {type(self).__name__} was "
+                f"fitted on {self.n_features_in_}."
+            )
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive number; got {dt!r}.")
+        if int(n_steps) != n_steps or n_steps < 1:
+            raise ValueError(f"n_steps must be a positive integer; got {n_steps!r}.")
+        if max_speed is None:
+            max_speed = _ROLLOUT_SPEED_FACTOR * self.max_demo_speed_
+        if not max_speed > 0:
+            raise ValueError(f"max_speed must be positive; got {max_speed!r}.")
+        return rk4_rollout(
+            self._velocity, X0, dt=float(dt), n_steps=int(n_steps), max_speed=max_speed
+        )

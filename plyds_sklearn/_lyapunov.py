@@ -1,0 +1,129 @@
+"""Polynomial Lyapunov candidates ``V(z) = m(z)^T Q m(z)`` and the V-steps.
+
+``Q`` is normalised to ``trace(Q) = 1`` (the certificate is invariant to a
+positive factor of ``V``, and the fixed trace stops the V-steps from shrinking
+``V`` to meet the margins) and kept ``Q >= eps I``.
+
+Two convex V-steps learn ``Q``:
+
+- :func:`lyapunov_data_program` makes ``V`` decrease along the demonstrations:
+  a hinge loss on ``grad V(z_s) . u_s / |z_s|`` with ``u_s`` the demonstrated
+  direction of motion, linear in ``Q``;
+- :func:`lyapunov_sos_program` does the same while keeping a given field ``f``
+  certified by ``V``, so the f-step that follows stays feasible (DESIGN,
+  section 6).
+"""
+
+import numpy as np
+from scipy import sparse
+
+from ._conic import ProgramBuilder, triangle_indices
+from ._polynomial import evaluate_monomials, monomial_jacobian
+
+__all__ = [
+    "quadratic_lyapunov_gram",
+    "lyapunov_values",
+    "lyapunov_gradients",
+    "lyapunov_data_program",
+    "lyapunov_sos_program",
+]
+
+# demanded decrease of the normalised directional derivative along the data
+_HINGE_MARGIN = 0.05
+# the hinge loss is evaluated on at most this many evenly spaced samples:
+# demonstrations are dense in time, and the V-step's cost grows with them
+_MAX_HINGE_SAMPLES = 500
+
+
+def quadratic_lyapunov_gram(lyapunov_exponents, *, higher_weight=0.0):
+    """``Q`` of ``V = |z|^2 + higher_weight * |higher monomials|^2``, trace 1.
+
+    With only linear monomials in the basis this is ``V = |z|^2 / n_dims``.
+    """
+    degrees = np.asarray(lyapunov_exponents).sum(axis=1)
+    diagonal = np.where(degrees == 1, 1.0, higher_weight)
+    return np.diag(diagonal / diagonal.sum())
+
+
+def lyapunov_values(Z, lyapunov_exponents, lyapunov_gram):
+    """``V(z) = m(z)^T Q m(z)`` at every row of ``Z``."""
+    m = evaluate_monomials(Z, lyapunov_exponents)
+    return np.einsum("sa,ab,sb->s", m, lyapunov_gram, m)
+
+
+def lyapunov_gradients(Z, lyapunov_exponents, lyapunov_gram):
+    """``grad V(z) = 2 J_m(z)^T Q m(z)`` at every row of ``Z``, shape (n, n_dims)."""
+    m = evaluate_monomials(Z, lyapunov_exponents)
+    jac = monomial_jacobian(Z, lyapunov_exponents)
+    return 2.0 * np.einsum("sai,ab,sb->si", jac, lyapunov_gram, m)
+
+
+def _directional_derivative_rows(Z, Zdot, weights, lyapunov_exponents):
+    # rows H_s with H_s @ triu(Q) = grad V(z_s) . u_s / |z_s|
+    if Z.shape[0] > _MAX_HINGE_SAMPLES:
+        keep = np.linspace(0, Z.shape[0] - 1, _MAX_HINGE_SAMPLES).round().astype(int)
+        Z, Zdot, weights = Z[keep], Zdot[keep], weights[keep]
+    norm_z = np.linalg.norm(Z, axis=1)
+    speed = np.linalg.norm(Zdot, axis=1)
+    keep = (norm_z > 1e-6) & (speed > 1e-9 * max(speed.max(), 1e-300))
+    Z, U, w = Z[keep], Zdot[keep] / speed[keep, None], weights[keep]
+    m = evaluate_monomials(Z, lyapunov_exponents)
+    ju = np.einsum("sai,si->sa", monomial_jacobian(Z, lyapunov_exponents), U)
+    rows, cols = triangle_indices(lyapunov_exponents.shape[0])
+    H = m[:, rows] * ju[:, cols] + m[:, cols] * ju[:, rows]
+    H *= np.where(rows == cols, 1.0, 2.0)
+    return H / norm_z[keep, None], w / w.sum()
+
+
+def _add_lyapunov_block(builder, n_basis, eps):
+    rows, cols = triangle_indices(n_basis)
+    builder.add_variables("lyap", rows.size)
+    builder.add_equality({"lyap": (rows == cols)[None, :].astype(float)}, [1.0])
+    builder.add_psd_triangle("lyap", n_basis, shift=eps)
+
+
+def _add_hinge(builder, H, w):
+    # slack_s >= H_s q + margin, slack_s >= 0; minimise sum_s w_s slack_s
+    n = H.shape[0]
+    builder.add_variables("slack", n)
+    identity = sparse.identity(n, format="csr")
+    builder.add_inequality({"lyap": H, "slack": -identity}, np.full(n, -_HINGE_MARGIN))
+    builder.add_inequality({"slack": -identity}, np.zeros(n))
+    builder.add_linear_cost("slack", w)
+
+
+def lyapunov_data_program(Z, Zdot, weights, lyapunov_exponents, *, eps):
+    """The data V-step: ``Q`` minimising the decrease hinge loss on the data.
+
+    Returns
+    -------
+    builder : ProgramBuilder
+        Its ``"lyap"`` block holds the upper triangle of ``Q``.
+    """
+    H, w = _directional_derivative_rows(Z, Zdot, weights, lyapunov_exponents)
+    builder = ProgramBuilder()
+    _add_lyapunov_block(builder, lyapunov_exponents.shape[0], eps)
+    _add_hinge(builder, H, w)
+    return builder
+
+
+def lyapunov_sos_program(Z, Zdot, weights, structure, coef, *, eps):
+    """The V-step that keeps the field ``coef`` certified.
+
+    Same objective as :func:`lyapunov_data_program`, plus the decrease
+    condition ``-(grad V . f) = w^T G w``, ``G >= eps I`` for the fixed field,
+    which is linear in ``Q``.
+    """
+    H, w = _directional_derivative_rows(
+        Z, Zdot, weights, structure.lyapunov_exponents
+    )
+    builder = ProgramBuilder()
+    _add_lyapunov_block(builder, structure.lyapunov_exponents.shape[0], eps)
+    _add_hinge(builder, H, w)
+    builder.add_variables("gram", structure.n_gram_tri)
+    derivative = structure.derivative_map_for_field(coef)
+    builder.add_equality(
+        {"lyap": derivative, "gram": structure.gram_map}, np.zeros(derivative.shape[0])
+    )
+    builder.add_psd_triangle("gram", structure.gram_exponents.shape[0], shift=eps)
+    return builder

@@ -1,0 +1,184 @@
+"""Monomial bases and dense polynomial arithmetic on exponent arrays.
+
+A polynomial in ``n_dims`` variables is a pair ``(exponents, coef)``: an int
+array of shape (n_terms, n_dims) whose rows are monomial exponents, and the
+coefficients of those monomials (a trailing axis may hold several polynomials
+with the same support). Bases are in graded order, and within one degree in
+the order of :class:`sklearn.preprocessing.PolynomialFeatures`.
+"""
+
+from itertools import combinations_with_replacement
+
+import numpy as np
+
+__all__ = [
+    "monomial_exponents",
+    "evaluate_monomials",
+    "monomial_jacobian",
+    "MonomialIndex",
+    "format_polynomial",
+]
+
+
+def monomial_exponents(n_dims, min_degree, max_degree):
+    """All monomials of total degree ``min_degree..max_degree``.
+
+    Parameters
+    ----------
+    n_dims : int
+        Number of variables.
+    min_degree, max_degree : int
+        Smallest and largest total degree (inclusive).
+
+    Returns
+    -------
+    exponents : ndarray of shape (n_monomials, n_dims), dtype int
+        One row per monomial, graded by degree.
+
+    Examples
+    --------
+    >>> monomial_exponents(2, 1, 2).tolist()
+    [[1, 0], [0, 1], [2, 0], [1, 1], [0, 2]]
+    """
+    rows = []
+    for degree in range(min_degree, max_degree + 1):
+        for combo in combinations_with_replacement(range(n_dims), degree):
+            rows.append(np.bincount(combo, minlength=n_dims))
+    if not rows:
+        return np.zeros((0, n_dims), dtype=int)
+    return np.asarray(rows, dtype=int)
+
+
+def _power_table(Z, max_power):
+    # powers[s, i, p] = Z[s, i] ** p, built by repeated multiplication
+    powers = np.empty(Z.shape + (max_power + 1,), dtype=float)
+    powers[..., 0] = 1.0
+    for p in range(1, max_power + 1):
+        powers[..., p] = powers[..., p - 1] * Z
+    return powers
+
+
+def evaluate_monomials(Z, exponents):
+    """Evaluate every monomial of a basis at every point.
+
+    Parameters
+    ----------
+    Z : ndarray of shape (n_points, n_dims)
+        Points.
+    exponents : ndarray of shape (n_monomials, n_dims)
+        Monomial exponents.
+
+    Returns
+    -------
+    features : ndarray of shape (n_points, n_monomials)
+    """
+    Z = np.asarray(Z, dtype=float)
+    exponents = np.asarray(exponents)
+    if exponents.size == 0:
+        return np.ones((Z.shape[0], exponents.shape[0]))
+    return _evaluate_from_powers(_power_table(Z, int(exponents.max())), exponents)
+
+
+def monomial_jacobian(Z, exponents):
+    """Partial derivatives of every monomial of a basis at every point.
+
+    Returns
+    -------
+    jacobian : ndarray of shape (n_points, n_monomials, n_dims)
+        ``jacobian[s, k, i]`` is ``d z^e_k / d z_i`` at ``Z[s]``.
+    """
+    Z = np.asarray(Z, dtype=float)
+    exponents = np.asarray(exponents)
+    n_points, n_dims = Z.shape
+    jacobian = np.zeros((n_points, exponents.shape[0], n_dims))
+    if exponents.size == 0:
+        return jacobian
+    powers = _power_table(Z, int(exponents.max()))
+    for i in range(n_dims):
+        lowered = exponents.copy()
+        lowered[:, i] = np.maximum(lowered[:, i] - 1, 0)
+        jacobian[:, :, i] = _evaluate_from_powers(powers, lowered) * exponents[:, i]
+    return jacobian
+
+
+def _evaluate_from_powers(powers, exponents):
+    # monomials from a table of powers built by _power_table
+    features = np.ones((powers.shape[0], exponents.shape[0]))
+    for i in range(powers.shape[1]):
+        features *= powers[:, i, exponents[:, i]]
+    return features
+
+
+class MonomialIndex:
+    """Integer ids for exponent rows, so monomials can be matched by lookup.
+
+    Exponent rows are packed into one integer each (mixed radix with base
+    ``max_degree + 1``); ``ids`` maps any array of rows to positions in the
+    sorted list of known monomials.
+
+    Parameters
+    ----------
+    exponents : ndarray of shape (n_monomials, n_dims)
+        The monomials to index (duplicates are merged).
+    max_degree : int
+        An upper bound on any single exponent of any monomial to be looked up.
+    """
+
+    def __init__(self, exponents, max_degree):
+        exponents = np.asarray(exponents, dtype=np.int64)
+        self.base = int(max_degree) + 1
+        self.n_dims = exponents.shape[1]
+        keys, first = np.unique(self._pack(exponents), return_index=True)
+        self.keys = keys
+        self.exponents = exponents[first]
+
+    def _pack(self, exponents):
+        weights = self.base ** np.arange(self.n_dims, dtype=np.int64)
+        return np.asarray(exponents, dtype=np.int64) @ weights
+
+    def __len__(self):
+        return len(self.keys)
+
+    def ids(self, exponents):
+        """Positions of ``exponents`` rows in the index; KeyError if unknown."""
+        packed = self._pack(exponents)
+        pos = np.searchsorted(self.keys, packed)
+        pos = np.minimum(pos, len(self.keys) - 1)
+        if not np.array_equal(self.keys[pos], packed):
+            raise KeyError("some monomials are not in the index")
+        return pos
+
+
+def format_polynomial(exponents, coef, names, *, precision=4, threshold=0.0):
+    """A readable string of a polynomial, e.g. ``-1.2*z0 + 0.5*z0^2*z1``.
+
+    Parameters
+    ----------
+    exponents : ndarray of shape (n_terms, n_dims)
+    coef : ndarray of shape (n_terms,)
+    names : sequence of str
+        Variable names, one per dimension.
+    precision : int, default=4
+        Significant digits of each coefficient.
+    threshold : float, default=0.0
+        Terms with ``|coef| <= threshold`` are left out.
+    """
+    terms = []
+    for row, c in zip(exponents, coef):
+        if abs(c) <= threshold:
+            continue
+        factors = [
+            name if e == 1 else f"{name}^{e}" for name, e in zip(names, row) if e > 0
+        ]
+        monomial = "*".join(factors)
+        value = f"{abs(c):.{precision}g}"
+        body = f"{value}*{monomial}" if monomial else value
+        sign = "-" if c < 0 else "+"
+        terms.append((sign, body))
+    if not terms:
+        return "0"
+    first_sign, first_body = terms[0]
+    text = ("-" if first_sign == "-" else "") + first_body
+    for sign, body in terms[1:]:
+        text += f" {sign} {body}"
+    return text

@@ -1,0 +1,376 @@
+"""PolynomialDSRegressor: a polynomial velocity field with a Lyapunov proof."""
+
+import warnings
+from dataclasses import dataclass
+from numbers import Integral, Real
+
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.exceptions import ConvergenceWarning
+
+from ._base import DynamicalSystemMixin
+from ._certified_fit import fit_certified_field
+from ._lyapunov import lyapunov_gradients, lyapunov_values
+from ._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
+from .exceptions import CertificateError
+from .utils._sklearn import Interval, StrOptions, _fit_context, check_is_fitted
+
+__all__ = ["PolynomialDSRegressor", "PolynomialLyapunov"]
+
+
+@dataclass(frozen=True)
+class PolynomialLyapunov:
+    """A polynomial Lyapunov function ``V(z) = m(z)^T Q m(z)``.
+
+    Attributes
+    ----------
+    gram : ndarray of shape (n_basis, n_basis)
+        ``Q``, symmetric positive definite, ``trace(Q) = 1``.
+    exponents : ndarray of shape (n_basis, n_dims)
+        Monomial basis ``m`` (degrees ``1..beta``) in normalised coordinates.
+    path : str
+        How ``Q`` was found: ``"quadratic"`` (fixed), ``"data"`` (the data
+        V-step) or ``"quadratic+refined"`` (alternating steps from the
+        quadratic ``V`` after the data V-step left no certified field).
+    """
+
+    gram: np.ndarray
+    exponents: np.ndarray
+    path: str
+
+    def __call__(self, Z):
+        """``V`` at normalised positions ``Z`` of shape (n_points, n_dims)."""
+        return lyapunov_values(Z, self.exponents, self.gram)
+
+    def gradient(self, Z):
+        """``grad V`` at normalised positions, shape (n_points, n_dims)."""
+        return lyapunov_gradients(Z, self.exponents, self.gram)
+
+
+class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
+    """Polynomial dynamical system with a certificate of global stability.
+
+    Learns a velocity field ``xdot = f(x)`` from demonstrated positions and
+    velocities, and proves inside ``fit`` that every trajectory of ``f``
+    converges to the attractor: ``f`` is a polynomial learned jointly with a
+    polynomial Lyapunov function ``V`` through sum-of-squares (semidefinite)
+    programs (PLYDS, Abyaneh & Lin, CoRL 2023, with a sound certificate).
+
+    Parameters
+    ----------
+    alpha : int, default=3
+        Half-degree of the field: each component of ``f`` has all monomials
+        of degree ``1..2*alpha`` (``alpha=3``: degree 6). This is the paper's
+        integer half-degree, not a penalty as in :class:`~sklearn.linear_model.Ridge`.
+    beta : int, default=1
+        Half-degree of the Lyapunov function (``beta=1``: quadratic ``V``,
+        ``beta=2``: quartic). Ignored when ``lyapunov="quadratic"``.
+    lyapunov : {"learned", "quadratic"}, default="learned"
+        ``"learned"`` fits ``V`` to the data (see Notes); ``"quadratic"`` fixes
+        ``V = |x - attractor|^2`` (the SEDS-like special case).
+    attractor : array-like of shape (n_dims,), default=None
+        The target the motion converges to, in the units of ``X``; ``None``
+        means the origin.
+    lambda1 : float, default=0.0
+        Weight of the L1 norm of the coefficients (elastic net).
+    lambda2 : float, default=0.0
+        Weight of the squared Frobenius norm of the coefficients.
+        Both penalties act on the coefficients of ``f`` in normalised
+        coordinates, with velocities divided by their RMS.
+    eps : float, default=1e-3
+        Margin of the certificate: ``Q >= eps I`` and ``G >= eps I`` (see
+        Notes), far above the solver's tolerance (1e-8).
+    max_iter : int, default=5
+        Maximum rounds of alternating (V, f) refinement, used when the V
+        learned from the data leaves no certifiable field.
+    tol : float, default=1e-4
+        Refinement stops when the training loss improves by less than this
+        fraction.
+    solver : str, default="CLARABEL"
+        A cvxpy solver name for semidefinite programs. ``"CLARABEL"`` is
+        called through its own interface (same solver, no cvxpy compilation);
+        other names (``"SCS"``, ``"MOSEK"``, ...) go through cvxpy.
+    solver_options : dict, default=None
+        Options for the solver (Clarabel settings or cvxpy ``solve`` keywords).
+    on_uncertified : {"raise", "warn"}, default="raise"
+        What ``fit`` does when the certificate does not verify: raise
+        :class:`~plyds_sklearn.exceptions.CertificateError`, or warn and keep
+        the uncertified fit (with ``certificate_.verified == False``).
+
+    Attributes
+    ----------
+    coef_ : ndarray of shape (n_monomials, n_dims)
+        Coefficients of ``f`` in normalised coordinates:
+        ``zdot_i = sum_k coef_[k, i] * z^field_exponents_[k]`` with
+        ``z = (x - attractor_) / scale_`` and ``zdot = xdot / scale_``.
+    field_exponents_ : ndarray of shape (n_monomials, n_dims)
+        Monomial exponents of ``f`` (all of degree ``1..2*alpha``).
+    lyapunov_ : PolynomialLyapunov
+        The Lyapunov function ``V(z) = m(z)^T Q m(z)``, its basis and how it
+        was found.
+    certificate_ : Certificate
+        The stability proof, verified in numpy after the solve: smallest
+        eigenvalues of ``Q`` and of the decrease Gram matrix ``G``, the
+        coefficient-matching residuals, and ``verified``.
+    attractor_ : ndarray of shape (n_dims,)
+        Attractor in the units of ``X``.
+    scale_ : float
+        Isotropic scale of the normalised coordinates (largest ``|x - x*|``
+        coordinate in the training data).
+    max_demo_speed_ : float
+        Fastest demonstrated speed; rollouts cap the speed at twice this.
+    training_loss_ : float
+        ``1/(2N) sum |f(x) - xdot|^2`` on the training data, units of ``X``
+        per time squared (weighted by ``sample_weight``).
+    fit_history_ : list of dict
+        One record per convex solve: step, solver status, times, whether the
+        resulting pair verified and its loss.
+    n_features_in_ : int
+        Number of coordinates (dimensions) of the positions.
+    feature_names_in_ : ndarray of shape (n_features_in_,)
+        Column names of ``X`` when it is a DataFrame with string column names.
+
+    See Also
+    --------
+    sklearn.preprocessing.PolynomialFeatures : The same monomials, unconstrained.
+
+    Notes
+    -----
+    In normalised coordinates, ``f`` has no constant term (``f(0) = 0``
+    exactly) and ``V(z) = m(z)^T Q m(z)`` with ``m`` the monomials of degree
+    ``1..beta`` and ``Q >= eps I``, so ``V`` is positive definite and radially
+    unbounded. The certificate is the polynomial identity
+
+    ``-(grad V . f)(z) = w(z)^T G w(z)``, ``G >= eps I``,
+
+    with ``w`` all monomials of degree ``1..alpha+beta-1``, matched
+    coefficient by coefficient. It gives ``Vdot(z) <= -eps |z|^2`` for every
+    ``z``, hence global asymptotic stability by Lyapunov's theorem.
+    ``grad V . f`` has odd degree ``2*alpha + 2*beta - 1``, which no sum of
+    squares has: its top-degree coefficients are matched to zero, which
+    constrains the top-degree terms of ``f`` (they can only move along level
+    sets of ``V``). After every solve the certificate is re-checked in numpy:
+    the mismatch left by the solver is projected out of ``G`` exactly, and
+    ``Q`` and the repaired ``G`` must be positive definite. A fit whose
+    certificate does not verify raises ``CertificateError`` (or warns, see
+    ``on_uncertified``).
+
+    The problem is bilinear in ``(V, f)``. With ``lyapunov="learned"``, ``fit``
+    first learns ``Q`` so that ``V`` decreases along the demonstrations (a
+    hinge loss, convex in ``Q``), then fits ``f`` for that ``V`` (least
+    squares with the SOS constraint, convex). If that leaves no certifiable
+    ``f`` it starts again from the quadratic ``V`` and alternates V-steps that
+    keep the current ``f`` certified with f-steps, and warns with
+    :class:`~sklearn.exceptions.ConvergenceWarning`.
+
+    References
+    ----------
+    A. Abyaneh and H.-C. Lin, "Learning Lyapunov-Stable Polynomial Dynamical
+    Systems through Imitation", CoRL 2023.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plyds_sklearn import PolynomialDSRegressor
+    >>> X = np.random.default_rng(0).uniform(-1, 1, size=(200, 2))
+    >>> model = PolynomialDSRegressor(alpha=1).fit(X, -X)
+    >>> model.certificate_.verified
+    True
+    >>> np.round(model.predict([[0.5, 0.0]]), 3)
+    array([[-0.5,  0. ]])
+    """
+
+    _parameter_constraints = {
+        "alpha": [Interval(Integral, 1, None, closed="left")],
+        "beta": [Interval(Integral, 1, None, closed="left")],
+        "lyapunov": [StrOptions({"learned", "quadratic"})],
+        "attractor": ["array-like", None],
+        "lambda1": [Interval(Real, 0, None, closed="left")],
+        "lambda2": [Interval(Real, 0, None, closed="left")],
+        "eps": [Interval(Real, 0, None, closed="neither")],
+        "max_iter": [Interval(Integral, 0, None, closed="left")],
+        "tol": [Interval(Real, 0, None, closed="left")],
+        "solver": [str],
+        "solver_options": [dict, None],
+        "on_uncertified": [StrOptions({"raise", "warn"})],
+    }
+
+    def __init__(
+        self,
+        alpha=3,
+        beta=1,
+        *,
+        lyapunov="learned",
+        attractor=None,
+        lambda1=0.0,
+        lambda2=0.0,
+        eps=1e-3,
+        max_iter=5,
+        tol=1e-4,
+        solver="CLARABEL",
+        solver_options=None,
+        on_uncertified="raise",
+    ):
+        self.alpha = alpha
+        self.beta = beta
+        self.lyapunov = lyapunov
+        self.attractor = attractor
+        self.lambda1 = lambda1
+        self.lambda2 = lambda2
+        self.eps = eps
+        self.max_iter = max_iter
+        self.tol = tol
+        self.solver = solver
+        self.solver_options = solver_options
+        self.on_uncertified = on_uncertified
+
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y, sample_weight=None):
+        """Fit the field and prove its global stability.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_dims)
+            Demonstrated positions.
+        y : array-like of shape (n_samples, n_dims)
+            Demonstrated velocities, one per position.
+        sample_weight : array-like of shape (n_samples,), default=None
+            Weights of the samples in the loss (and in the data V-step).
+
+        Returns
+        -------
+        self : PolynomialDSRegressor
+            Fitted, with a verified ``certificate_``.
+
+        Raises
+        ------
+        ValueError
+            Bad input: non-finite values, ``y`` not of ``X``'s shape, fewer
+            than 2 samples, no motion, a bad ``attractor``.
+        CertificateError
+            The certificate did not verify (unless ``on_uncertified="warn"``).
+        """
+        Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
+        beta = 1 if self.lyapunov == "quadratic" else self.beta
+        n_basis = monomial_exponents(Z.shape[1], 1, beta).shape[0]
+        if self.eps * n_basis >= 1:
+            raise ValueError(
+                f"eps={self.eps} is too large for a Lyapunov basis of {n_basis} "
+                f"monomials (Q has trace 1 and Q >= eps I): use eps < {1 / n_basis:.3g}."
+            )
+        result = fit_certified_field(
+            Z,
+            Zdot,
+            alpha=self.alpha,
+            beta=self.beta,
+            lyapunov=self.lyapunov,
+            eps=self.eps,
+            lambda1=self.lambda1,
+            lambda2=self.lambda2,
+            sample_weight=weights,
+            max_iter=self.max_iter,
+            tol=self.tol,
+            solver=self.solver,
+            solver_options=self.solver_options,
+        )
+        self.coef_ = result.coef
+        self.field_exponents_ = result.structure.field_exponents
+        self.lyapunov_ = PolynomialLyapunov(
+            gram=result.lyapunov_gram,
+            exponents=result.structure.lyapunov_exponents,
+            path=result.lyapunov_path,
+        )
+        self.certificate_ = result.certificate
+        self.training_loss_ = result.training_loss * self.scale_**2
+        self.fit_history_ = result.history
+        if not result.certificate.verified:
+            message = (
+                f"could not certify stability for alpha={self.alpha}, "
+                f"beta={self.beta}: {result.certificate.message}. Try a smaller "
+                "alpha, beta=1 or a larger eps."
+            )
+            if self.on_uncertified == "raise":
+                raise CertificateError(message)
+            warnings.warn(message, UserWarning, stacklevel=2)
+        elif result.lyapunov_path == "quadratic+refined":
+            warnings.warn(
+                f"the Lyapunov function learned from the data left no certifiable "
+                f"field for alpha={self.alpha}, beta={self.beta}; fitted from the "
+                "quadratic one with alternating refinement instead "
+                "(lyapunov_.path == 'quadratic+refined'). The certificate is "
+                "verified.",
+                ConvergenceWarning,
+                stacklevel=2,
+            )
+        return self
+
+    def _normalised_velocity(self, Z):
+        return evaluate_monomials(Z, self.field_exponents_) @ self.coef_
+
+    def lyapunov_value(self, X):
+        """The Lyapunov function ``V`` at positions ``X`` (units of ``X``).
+
+        ``V(x) = m(z)^T Q m(z)`` with ``z = (x - attractor_) / scale_``; it is
+        zero at the attractor and positive elsewhere.
+
+        Returns
+        -------
+        V : ndarray of shape (n_samples,)
+        """
+        return self.lyapunov_(self._validate_positions(X))
+
+    def lyapunov_derivative(self, X):
+        """Time derivative of ``V`` along the learned field at positions ``X``.
+
+        ``Vdot(x) = grad_z V(z) . f(z)`` (per unit of the training data's
+        time); the certificate proves it negative away from the attractor.
+
+        Returns
+        -------
+        Vdot : ndarray of shape (n_samples,)
+        """
+        Z = self._validate_positions(X)
+        return np.sum(self.lyapunov_.gradient(Z) * self._normalised_velocity(Z), axis=1)
+
+    def equations(self, *, precision=4):
+        """The learned field and Lyapunov function as readable formulas.
+
+        Parameters
+        ----------
+        precision : int, default=4
+            Significant digits of the coefficients.
+
+        Returns
+        -------
+        text : str
+            One line for the normalisation, one per component of ``f`` and
+            one for ``V``.
+        """
+        check_is_fitted(self)
+        n_dims = self.n_features_in_
+        names = [f"z{i}" for i in range(n_dims)]
+        raw = getattr(self, "feature_names_in_", [f"x{i}" for i in range(n_dims)])
+        lines = [
+            f"{z} = ({x} - {a:.{precision}g}) / {self.scale_:.{precision}g}"
+            for z, x, a in zip(names, raw, self.attractor_)
+        ]
+        for i, name in enumerate(names):
+            poly = format_polynomial(
+                self.field_exponents_, self.coef_[:, i], names, precision=precision
+            )
+            lines.append(f"d{name}/dt = {poly}")
+        expanded = _expand_gram(self.lyapunov_.exponents, self.lyapunov_.gram)
+        lines.append(
+            "V = " + format_polynomial(*expanded, names, precision=precision)
+        )
+        return "\n".join(lines)
+
+
+def _expand_gram(exponents, gram):
+    # m^T Q m as (exponents, coefficients), like monomials merged
+    pairs = exponents[:, None, :] + exponents[None, :, :]
+    flat = pairs.reshape(-1, exponents.shape[1])
+    unique, inverse = np.unique(flat, axis=0, return_inverse=True)
+    coef = np.bincount(inverse.ravel(), weights=gram.ravel(), minlength=len(unique))
+    order = np.lexsort((-unique.T[::-1]).tolist() + [unique.sum(axis=1)])
+    return unique[order], coef[order]

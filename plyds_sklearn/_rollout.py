@@ -1,0 +1,58 @@
+"""Integration of learned fields, numerically sound far from the data.
+
+A certified polynomial field of degree ``2*alpha`` grows like ``|x|^(2*alpha)``
+away from the demonstrations; fixed-step explicit integration of it blows up
+numerically although the true system converges. The rollouts here integrate
+the speed-limited field ``f(x) * min(1, max_speed / |f(x)|)`` instead: that is
+``f`` times a positive scalar function, i.e. a time rescaling, so its orbits
+(and their convergence) are those of ``f``; robots clip commanded speed too.
+"""
+
+import numpy as np
+
+__all__ = ["speed_limited", "rk4_rollout"]
+
+
+def speed_limited(velocity, max_speed):
+    """``velocity * min(1, max_speed / |velocity|)``, row by row."""
+    velocity = np.asarray(velocity, dtype=float)
+    speed = np.linalg.norm(velocity, axis=-1, keepdims=True)
+    return velocity * np.minimum(1.0, max_speed / np.maximum(speed, np.finfo(float).tiny))
+
+
+def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed):
+    """Classical Runge-Kutta 4 on the speed-limited field, all starts at once.
+
+    Parameters
+    ----------
+    velocity : callable
+        Maps positions of shape (n_starts, n_dims) to velocities of that shape.
+    X0 : ndarray of shape (n_starts, n_dims)
+        Start positions.
+    dt : float
+        Time step.
+    n_steps : int
+        Number of steps.
+    max_speed : float
+        Speed limit (units of ``velocity``); ``np.inf`` integrates ``f`` itself.
+
+    Returns
+    -------
+    paths : ndarray of shape (n_starts, n_steps + 1, n_dims)
+        ``paths[:, 0]`` is ``X0``.
+    """
+    X = np.array(X0, dtype=float)
+    paths = np.empty((X.shape[0], n_steps + 1, X.shape[1]))
+    paths[:, 0] = X
+
+    def field(points):
+        return speed_limited(velocity(points), max_speed)
+
+    for step in range(1, n_steps + 1):
+        k1 = field(X)
+        k2 = field(X + 0.5 * dt * k1)
+        k3 = field(X + 0.5 * dt * k2)
+        k4 = field(X + dt * k3)
+        X = X + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        paths[:, step] = X
+    return paths

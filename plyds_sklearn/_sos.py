@@ -1,0 +1,295 @@
+"""Sum-of-squares decrease condition: coefficient matching and verification.
+
+Notation (normalised coordinates ``z``, see DESIGN):
+
+- field ``f_i(z) = sum_k C[k, i] z^phi_k``, ``phi`` = all monomials of degree
+  ``1..2*alpha`` (no constant term, so ``f(0) = 0`` exactly);
+- Lyapunov candidate ``V(z) = m(z)^T Q m(z)``, ``m`` = monomials of degree
+  ``1..beta``;
+- decrease certificate ``-(grad V . f)(z) = w(z)^T G w(z)`` with
+  ``G >= eps I``, ``w`` = monomials of degree ``1..alpha+beta-1``.
+
+Why ``w`` stops at degree ``alpha + beta - 1``: ``grad V . f`` has odd degree
+``2*alpha + 2*beta - 1``. A sum of squares has even degree and the top-degree
+terms of its squares cannot cancel, so a Gram matrix on the degree
+``alpha + beta`` monomials would have to vanish there; dropping them loses no
+feasible certificate and keeps the semidefinite program strictly feasible.
+The odd top-degree coefficients of ``grad V . f`` are not dropped: they are
+matched against zero (``unmatched`` rows below), which constrains the top
+degree of ``f`` to be "rotational" with respect to ``V``.
+
+With ``G >= eps I`` and ``|w(z)|^2 >= |z|^2`` this gives
+``Vdot(z) <= -eps |z|^2`` for every ``z``; with ``Q >= eps I``,
+``V(z) >= eps |z|^2`` is positive definite and radially unbounded, and
+Lyapunov's theorem gives global asymptotic stability of ``z = 0``.
+"""
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy import sparse
+
+from ._conic import triangle_indices, triangle_to_matrix
+from ._polynomial import MonomialIndex, monomial_exponents
+
+__all__ = ["DecreaseStructure", "decrease_structure", "Certificate", "verify_certificate"]
+
+
+@dataclass(frozen=True, eq=False)
+class DecreaseStructure:
+    """Index bookkeeping of the decrease condition for one ``(n_dims, alpha, beta)``.
+
+    Attributes
+    ----------
+    field_exponents : ndarray of shape (n_field, n_dims)
+        Monomials of each component of ``f`` (degree ``1..2*alpha``).
+    lyapunov_exponents : ndarray of shape (n_lyap, n_dims)
+        Basis ``m`` of ``V = m^T Q m`` (degree ``1..beta``).
+    gram_exponents : ndarray of shape (n_gram, n_dims)
+        Basis ``w`` of the decrease Gram matrix (degree ``1..alpha+beta-1``).
+    monomials : MonomialIndex
+        Every monomial of either side of the coefficient matching.
+    unmatched : ndarray of bool, shape (n_monomials,)
+        Monomials of ``grad V . f`` that ``w^T G w`` cannot produce (the odd
+        top degree): their coefficients are constrained to zero.
+    gram_map : sparse matrix of shape (n_monomials, n_gram_tri)
+        Coefficients of ``w^T G w`` from the upper triangle of ``G``.
+    pair_counts : ndarray of shape (n_monomials,)
+        Number of ordered pairs ``(a, b)`` with ``w_a w_b`` equal to each
+        monomial (zero for unmatched ones).
+    """
+
+    n_dims: int
+    alpha: int
+    beta: int
+    field_exponents: np.ndarray
+    lyapunov_exponents: np.ndarray
+    gram_exponents: np.ndarray
+    monomials: MonomialIndex
+    unmatched: np.ndarray
+    gram_map: sparse.csr_matrix
+    pair_counts: np.ndarray
+    # trilinear form: coef_gamma(grad V . f) = sum val * q[tri] * c[coef]
+    _rows: np.ndarray
+    _lyap_tri: np.ndarray
+    _field_coef: np.ndarray
+    _values: np.ndarray
+
+    @property
+    def n_field(self):
+        return self.field_exponents.shape[0]
+
+    @property
+    def n_lyapunov_tri(self):
+        k = self.lyapunov_exponents.shape[0]
+        return k * (k + 1) // 2
+
+    @property
+    def n_gram_tri(self):
+        k = self.gram_exponents.shape[0]
+        return k * (k + 1) // 2
+
+    def derivative_map_for_lyapunov(self, lyapunov_tri):
+        """Matrix ``M`` with ``coef(grad V . f) = M @ C.ravel()`` for fixed ``Q``."""
+        data = self._values * np.asarray(lyapunov_tri)[self._lyap_tri]
+        shape = (len(self.monomials), self.n_field * self.n_dims)
+        return sparse.csr_matrix((data, (self._rows, self._field_coef)), shape=shape)
+
+    def derivative_map_for_field(self, coef):
+        """Matrix ``N`` with ``coef(grad V . f) = N @ triu(Q)`` for fixed ``C``."""
+        data = self._values * np.asarray(coef).ravel()[self._field_coef]
+        shape = (len(self.monomials), self.n_lyapunov_tri)
+        return sparse.csr_matrix((data, (self._rows, self._lyap_tri)), shape=shape)
+
+
+def _gram_products(exponents):
+    rows, cols = triangle_indices(exponents.shape[0])
+    products = exponents[rows] + exponents[cols]
+    multiplicity = np.where(rows == cols, 1.0, 2.0)
+    return products, multiplicity
+
+
+@lru_cache(maxsize=64)
+def decrease_structure(n_dims, alpha, beta):
+    """The :class:`DecreaseStructure` of ``(n_dims, alpha, beta)`` (cached).
+
+    Examples
+    --------
+    >>> s = decrease_structure(2, alpha=3, beta=1)
+    >>> s.field_exponents.shape, s.gram_exponents.shape
+    ((27, 2), (9, 2))
+    """
+    field = monomial_exponents(n_dims, 1, 2 * alpha)
+    lyap = monomial_exponents(n_dims, 1, beta)
+    gram = monomial_exponents(n_dims, 1, alpha + beta - 1)
+
+    # grad V . f, term by term: V = sum_(a<=b) mult * Q_ab z^(m_a + m_b), so
+    # d_i V . f_i contributes mult * mu_i * Q_ab * C_ki at z^(mu - e_i + phi_k)
+    mu, mult = _gram_products(lyap)
+    tri_idx, dim_idx, field_idx = np.meshgrid(
+        np.arange(mu.shape[0]), np.arange(n_dims), np.arange(field.shape[0]),
+        indexing="ij",
+    )
+    tri_idx, dim_idx, field_idx = tri_idx.ravel(), dim_idx.ravel(), field_idx.ravel()
+    power = mu[tri_idx, dim_idx]
+    keep = power > 0
+    tri_idx, dim_idx, field_idx, power = (
+        tri_idx[keep], dim_idx[keep], field_idx[keep], power[keep],
+    )
+    gamma = mu[tri_idx] + field[field_idx]
+    gamma[np.arange(gamma.shape[0]), dim_idx] -= 1
+    values = mult[tri_idx] * power
+
+    gram_products, gram_mult = _gram_products(gram)
+    max_degree = 2 * alpha + 2 * beta
+    index = MonomialIndex(np.vstack([gamma, gram_products]), max_degree)
+    rows = index.ids(gamma)
+    gram_rows = index.ids(gram_products)
+    gram_map = sparse.csr_matrix(
+        (gram_mult, (gram_rows, np.arange(gram_products.shape[0]))),
+        shape=(len(index), gram_products.shape[0]),
+    )
+    pair_counts = np.bincount(gram_rows, weights=gram_mult, minlength=len(index))
+    return DecreaseStructure(
+        n_dims=n_dims,
+        alpha=alpha,
+        beta=beta,
+        field_exponents=field,
+        lyapunov_exponents=lyap,
+        gram_exponents=gram,
+        monomials=index,
+        unmatched=pair_counts == 0,
+        gram_map=gram_map,
+        pair_counts=pair_counts,
+        _rows=rows,
+        _lyap_tri=tri_idx,
+        _field_coef=field_idx * n_dims + dim_idx,
+        _values=values,
+    )
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """A checked proof that ``V`` decreases along ``f`` (normalised coordinates).
+
+    Attributes
+    ----------
+    verified : bool
+        True when every check below passed: ``V`` is positive definite and
+        ``-Vdot`` equals ``w^T G w`` with ``G`` positive definite.
+    lyapunov_min_eigenvalue : float
+        Smallest eigenvalue of ``Q`` (``V(z) >= this * |z|^2``).
+    gram_min_eigenvalue : float
+        Smallest eigenvalue of the repaired Gram matrix ``G``
+        (``Vdot(z) <= -this * |z|^2``).
+    matching_residual : float
+        Largest coefficient mismatch between ``-grad V . f`` and the solver's
+        ``w^T G w``, before the repair (a measure of solver accuracy).
+    top_degree_residual : float
+        Largest coefficient of ``grad V . f`` on monomials that no sum of
+        squares in ``w`` can produce; zero up to rounding for a valid fit.
+    gram : ndarray of shape (n_gram, n_gram)
+        Gram matrix ``G`` repaired so that the identity holds exactly.
+    gram_exponents : ndarray of shape (n_gram, n_dims)
+        Its monomial basis ``w``.
+    eps : float
+        Margin the program was solved with.
+    message : str
+        A sentence saying what passed or failed.
+    """
+
+    verified: bool
+    lyapunov_min_eigenvalue: float
+    gram_min_eigenvalue: float
+    matching_residual: float
+    top_degree_residual: float
+    gram: np.ndarray
+    gram_exponents: np.ndarray
+    eps: float
+    message: str
+
+
+def verify_certificate(structure, lyapunov_gram, coef, gram, *, eps, rtol=1e-9):
+    """Check a decrease certificate in numpy, independently of any solver.
+
+    The coefficients of ``p = -grad V . f`` are recomputed from ``Q`` and
+    ``C``. Monomials that ``w^T G w`` cannot produce must have zero
+    coefficients (up to ``rtol`` relative to the largest coefficient of
+    ``p``). The remaining mismatch is projected out of ``G`` exactly (the
+    minimum-norm change of ``G``, which is diagonal in monomials), and the
+    repaired ``G`` and ``Q`` must be positive definite, so the identity
+    ``-Vdot = w^T G w`` holds with a positive definite ``G`` up to rounding.
+
+    Parameters
+    ----------
+    structure : DecreaseStructure
+    lyapunov_gram : ndarray of shape (n_lyap, n_lyap)
+        ``Q``.
+    coef : ndarray of shape (n_field, n_dims)
+        ``C``.
+    gram : ndarray of shape (n_gram, n_gram)
+        ``G`` as returned by the solver.
+    eps : float
+        Margin of the program (recorded, and used in the message).
+    rtol : float, default=1e-9
+        Relative tolerance of the zero-coefficient and eigenvalue checks.
+
+    Returns
+    -------
+    certificate : Certificate
+    """
+    Q = np.asarray(lyapunov_gram, dtype=float)
+    G = np.asarray(gram, dtype=float)
+    rows_q, cols_q = triangle_indices(Q.shape[0])
+    rows_g, cols_g = triangle_indices(G.shape[0])
+    p = -(structure.derivative_map_for_lyapunov(Q[rows_q, cols_q]) @ np.ravel(coef))
+    scale = max(1.0, float(np.max(np.abs(p), initial=0.0)))
+
+    top_residual = float(np.max(np.abs(p[structure.unmatched]), initial=0.0))
+    residual = p - structure.gram_map @ G[rows_g, cols_g]
+    matching_residual = float(np.max(np.abs(residual), initial=0.0))
+    # minimum-Frobenius-norm repair: spread each monomial's mismatch evenly
+    # over the ordered pairs (a, b) with w_a w_b equal to that monomial
+    matched = ~structure.unmatched
+    per_pair = np.zeros_like(residual)
+    per_pair[matched] = residual[matched] / structure.pair_counts[matched]
+    gram_products = structure.gram_exponents[rows_g] + structure.gram_exponents[cols_g]
+    repair = per_pair[structure.monomials.ids(gram_products)]
+    G_repaired = G + triangle_to_matrix(repair, G.shape[0])
+
+    q_min = float(np.linalg.eigvalsh(Q)[0])
+    g_min = float(np.linalg.eigvalsh(G_repaired)[0])
+    q_floor = rtol * max(1.0, float(np.abs(Q).max()))
+    g_floor = rtol * max(1.0, float(np.abs(G_repaired).max()))
+    failures = []
+    if q_min <= q_floor:
+        failures.append(f"smallest eigenvalue of Q is {q_min:.3g} (needs > {q_floor:.1g})")
+    if top_residual > rtol * scale:
+        failures.append(
+            f"grad V . f has a top-degree coefficient {top_residual:.3g} that no sum "
+            f"of squares can match (needs <= {rtol * scale:.1g})"
+        )
+    if g_min <= g_floor:
+        failures.append(
+            f"smallest eigenvalue of G is {g_min:.3g} (needs > {g_floor:.1g})"
+        )
+    verified = not failures
+    if verified:
+        message = (
+            f"verified: V >= {q_min:.3g}*|z|^2 and Vdot <= -{g_min:.3g}*|z|^2 "
+            f"(solver mismatch {matching_residual:.1g} repaired)"
+        )
+    else:
+        message = "not verified: " + "; ".join(failures)
+    return Certificate(
+        verified=verified,
+        lyapunov_min_eigenvalue=q_min,
+        gram_min_eigenvalue=g_min,
+        matching_residual=matching_residual,
+        top_degree_residual=top_residual,
+        gram=G_repaired,
+        gram_exponents=structure.gram_exponents,
+        eps=float(eps),
+        message=message,
+    )

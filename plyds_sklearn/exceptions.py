@@ -1,0 +1,12 @@
+"""Exceptions and warnings of plyds-sklearn."""
+
+__all__ = ["CertificateError"]
+
+
+class CertificateError(RuntimeError):
+    """A fit could not prove that its dynamical system is globally stable.
+
+    Raised by ``fit`` when the Lyapunov certificate of the fitted field does
+    not verify (or no solve succeeded). The message says which check failed
+    and what to try next.
+    """

@@ -1,0 +1,103 @@
+"""Streamlines, demonstrations, rollouts and Lyapunov level sets of a 2-D field."""
+
+import numpy as np
+
+from ..utils._optional import import_optional
+from ..utils._sklearn import check_is_fitted
+
+__all__ = ["plot_field"]
+
+
+def plot_field(
+    estimator,
+    demos=None,
+    *,
+    ax=None,
+    dt=None,
+    n_steps=2000,
+    margin=0.25,
+    grid_size=80,
+    lyapunov_levels=8,
+    title=None,
+):
+    """Plot a fitted 2-D dynamical system.
+
+    Draws the streamlines of the learned field, the demonstrations, rollouts
+    from the demonstrations' starts and, when the estimator has one, level
+    sets of its Lyapunov function.
+
+    Parameters
+    ----------
+    estimator : fitted estimator with ``predict`` and ``rollout``
+        A 2-D dynamical-system estimator of this package.
+    demos : list of ndarray of shape (n_samples_i, 2), default=None
+        Demonstrated paths (e.g. ``[d.pos for d in load_lasa("Sine").demos]``).
+    ax : matplotlib Axes, default=None
+        Where to draw; a new figure if None.
+    dt : float, default=None
+        Rollout time step; None picks one that covers the plot in
+        ``n_steps`` steps at the demonstrated speeds.
+    n_steps : int, default=2000
+        Rollout steps.
+    margin : float, default=0.25
+        Fraction of the data range added around it.
+    grid_size : int, default=80
+        Grid points per axis for streamlines and level sets.
+    lyapunov_levels : int, default=8
+        Number of level sets of ``V`` (0 for none).
+    title : str, default=None
+
+    Returns
+    -------
+    ax : matplotlib Axes
+    """
+    plt = import_optional("matplotlib.pyplot", extra="plot", caller="plot_field")
+    check_is_fitted(estimator)
+    if estimator.n_features_in_ != 2:
+        raise ValueError(
+            f"plot_field draws 2-D fields; the estimator has {estimator.n_features_in_} "
+            "dimensions."
+        )
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 5))
+    points = [estimator.attractor_[None, :]] + [np.asarray(d) for d in demos or []]
+    points = np.vstack(points)
+    low, high = points.min(axis=0), points.max(axis=0)
+    pad = margin * np.max(high - low) if np.max(high - low) > 0 else estimator.scale_
+    low, high = low - pad, high + pad
+    xs = np.linspace(low[0], high[0], grid_size)
+    ys = np.linspace(low[1], high[1], grid_size)
+    grid_x, grid_y = np.meshgrid(xs, ys)
+    grid = np.column_stack([grid_x.ravel(), grid_y.ravel()])
+    velocity = estimator.predict(grid)
+    ax.streamplot(
+        grid_x, grid_y,
+        velocity[:, 0].reshape(grid_x.shape), velocity[:, 1].reshape(grid_x.shape),
+        color="0.7", density=1.2, linewidth=0.7, arrowsize=0.8,
+    )
+    if lyapunov_levels and hasattr(estimator, "lyapunov_value"):
+        values = estimator.lyapunov_value(grid).reshape(grid_x.shape)
+        levels = np.quantile(values, np.linspace(0.02, 0.6, lyapunov_levels))
+        ax.contour(grid_x, grid_y, values, levels=np.unique(levels), colors="tab:green",
+                   linewidths=0.6, alpha=0.7)
+    for i, demo in enumerate(demos or []):
+        demo = np.asarray(demo)
+        ax.plot(demo[:, 0], demo[:, 1], color="k", lw=1.0, ls="--",
+                label="demonstrations" if i == 0 else None)
+    if demos:
+        starts = np.array([np.asarray(d)[0] for d in demos])
+        if dt is None:
+            dt = 2.0 * np.max(high - low) / (estimator.max_demo_speed_ * n_steps)
+        paths = estimator.rollout(starts, dt=dt, n_steps=n_steps)
+        for i, path in enumerate(paths):
+            ax.plot(path[:, 0], path[:, 1], color="tab:red", lw=1.6,
+                    label="rollouts" if i == 0 else None)
+        ax.plot(starts[:, 0], starts[:, 1], "o", color="tab:red", ms=4)
+    ax.plot(*estimator.attractor_, "*", color="k", ms=12, label="attractor")
+    ax.set_xlim(low[0], high[0])
+    ax.set_ylim(low[1], high[1])
+    ax.set_aspect("equal")
+    ax.legend(loc="best", fontsize="small")
+    if title:
+        ax.set_title(title)
+    return ax

@@ -1,0 +1,1 @@
+"""Internal helpers: optional imports and scikit-learn compatibility."""
