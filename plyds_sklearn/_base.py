@@ -89,7 +89,7 @@ class DynamicalSystemMixin:
         if not np.all(np.isfinite(weights)) or np.any(weights < 0):
             raise ValueError("sample_weight must be finite and non-negative.")
         if not weights.sum() > 0:
-            raise ValueError("sample_weight must have a positive sum.")
+            raise ValueError("sample_weight is zero everywhere; some weights must be positive.")
         return weights / weights.sum()
 
     def _validate_positions(self, X):
@@ -114,7 +114,8 @@ class DynamicalSystemMixin:
         y : ndarray of shape (n_samples, n_dims)
             Velocities, in the units of the training data.
         """
-        return self.scale_ * self._normalised_velocity(self._validate_positions(X))
+        Z = self._validate_positions(X)
+        return self.scale_ * self._normalised_velocity(Z)
 
     def rollout(self, X0, *, dt, n_steps, max_speed=None):
         """Integrate the learned field from one or more start positions.

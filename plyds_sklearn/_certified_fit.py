@@ -4,14 +4,17 @@
 origin, data inside the unit box; the estimator does the change of units).
 It alternates convex steps on the bilinear decrease condition:
 
-1. V-step on the data (:func:`~._lyapunov.lyapunov_data_program`), or the
-   fixed quadratic ``V`` when ``lyapunov="quadratic"``;
-2. f-step: elastic-net least squares subject to the SOS decrease condition
-   for that ``V`` (:func:`field_program`);
-3. if the f-step was infeasible for the data ``V``, restart from the quadratic
-   ``V`` (always feasible, e.g. with ``f = -z``) and alternate: a V-step that
-   keeps the current field certified (so the next f-step is feasible), then an
-   f-step. Training loss never increases along the way.
+1. V-steps on the data (:func:`~._lyapunov.lyapunov_data_program`) at degree
+   ``beta`` and at degree 1 (lifted to ``beta``), or the fixed quadratic ``V``
+   when ``lyapunov="quadratic"``;
+2. an f-step for each: elastic-net least squares subject to the SOS decrease
+   condition for that ``V`` (:func:`field_program`); the best certified pair
+   is kept. If none is feasible, the quadratic ``V`` (which always admits a
+   certified field) is the start instead;
+3. refinement: a V-step giving the current field the largest margin
+   (:func:`~._lyapunov.lyapunov_margin_program`; the current field stays
+   feasible), then an f-step, while the training loss improves. The loss
+   never increases along the way.
 
 Every candidate pair is verified by :func:`~._sos.verify_certificate` after
 its solve, whatever the solver's status, and only verified pairs are kept.
@@ -25,12 +28,12 @@ from scipy import linalg, sparse
 from ._conic import ProgramBuilder, solve_conic, triangle_indices, triangle_to_matrix
 from ._lyapunov import (
     lyapunov_data_program,
-    lyapunov_sos_program,
+    lyapunov_margin_program,
     quadratic_lyapunov_gram,
 )
-from ._polynomial import evaluate_monomials
+from ._polynomial import evaluate_monomials, monomial_exponents
 from .exceptions import CertificateError
-from ._sos import decrease_structure, verify_certificate
+from ._sos import decrease_structure, gram_margins, verify_certificate
 
 __all__ = ["CertifiedField", "fit_certified_field", "field_program"]
 
@@ -55,8 +58,8 @@ class CertifiedField:
     training_loss : float
         Weighted ``1/2 mean |f(z) - zdot|^2`` on the training data.
     lyapunov_path : str
-        How ``V`` was obtained: ``"quadratic"``, ``"data"`` or
-        ``"quadratic+refined"`` (the data V-step left no feasible field).
+        How ``V`` was obtained: ``"quadratic"`` or ``"data (beta=k)"``, with
+        ``"+refined"`` when refinement lowered the loss.
     history : list of dict
         One entry per solve: step, solver status, solve time, loss, verified.
     """
@@ -108,7 +111,7 @@ def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, la
     transform : ndarray of shape (n_field, n_field)
         The program's variables are ``D`` with ``C = transform @ D``.
     eps : float
-        Margin ``G >= eps I``.
+        Margin of ``G`` (see :func:`~._sos.gram_margins`).
     lambda1, lambda2 : float
         Elastic-net weights on ``C``: ``lambda1 |C|_1 + lambda2 |C|_F^2``.
 
@@ -143,8 +146,36 @@ def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, la
         {"coef": derivative @ to_coef, "gram": structure.gram_map},
         np.zeros(derivative.shape[0]),
     )
-    builder.add_psd_triangle("gram", structure.gram_exponents.shape[0], shift=eps)
+    builder.add_psd_triangle(
+        "gram", structure.gram_exponents.shape[0],
+        shift=gram_margins(structure.gram_exponents, eps),
+    )
     return builder
+
+
+def _lift_gram(Q, basis, eps):
+    """Embed a quadratic ``V1 = z^T Q z`` into the basis ``m`` of degree <= beta.
+
+    The lifted ``V = V1 + V1^2 + (eps-sized terms)`` has the level sets of
+    ``V1`` up to the small terms (``V1^2`` is ``m2^T q q^T m2`` with ``q`` the
+    coefficients of ``V1`` on the degree-2 monomials ``m2``), so a field that
+    ``V1`` certifies nearly satisfies the higher-degree condition too.
+    ``Q`` of a degree-1 basis already of the basis' size is returned as is.
+    """
+    degrees = basis.sum(axis=1)
+    if Q.shape[0] == basis.shape[0]:
+        return Q / np.trace(Q)
+    lifted = np.eye(basis.shape[0]) * 2 * eps
+    linear = np.flatnonzero(degrees == 1)
+    lifted[np.ix_(linear, linear)] = Q
+    square = np.flatnonzero(degrees == 2)
+    pair = basis[square]
+    # coefficient of z_i z_j in z^T Q z: Q_ii, or 2 Q_ij for i != j
+    i = np.argmax(pair, axis=1)
+    j = pair.shape[1] - 1 - np.argmax(pair[:, ::-1], axis=1)
+    q = np.where(i == j, 1.0, 2.0) * Q[i, j]
+    lifted[np.ix_(square, square)] += np.outer(q, q) / (q @ q)
+    return lifted / np.trace(lifted)
 
 
 def _remove_top_degree(structure, lyapunov_gram, coef):
@@ -214,12 +245,11 @@ class _Fitter:
         record["loss"] = self.loss(coef)
         return coef, certificate
 
-    def lyapunov_step(self, builder, step):
-        """A V-step; returns Q or None."""
-        solution, record = self._solve(builder, step)
+    def lyapunov_step(self, builder, n_basis, step):
+        """A V-step on a basis of ``n_basis`` monomials; returns Q or None."""
+        solution, _ = self._solve(builder, step)
         if not solution.success:
             return None
-        n_basis = self.structure.lyapunov_exponents.shape[0]
         return triangle_to_matrix(builder.block(solution.x, "lyap"), n_basis)
 
 
@@ -230,12 +260,12 @@ def fit_certified_field(
     alpha,
     beta,
     lyapunov="learned",
-    eps=1e-3,
+    eps=1e-2,
     lambda1=0.0,
     lambda2=0.0,
     sample_weight=None,
     max_iter=5,
-    tol=1e-4,
+    tol=1e-3,
     solver="CLARABEL",
     solver_options=None,
 ):
@@ -249,15 +279,15 @@ def fit_certified_field(
         Half-degrees of ``f`` (degree ``2*alpha``) and ``V`` (``2*beta``).
     lyapunov : {"learned", "quadratic"}, default="learned"
         Learn ``Q`` or fix ``V = |z|^2`` (``beta`` is then ignored).
-    eps : float, default=1e-3
+    eps : float, default=1e-2
         Margins ``Q >= eps I`` and ``G >= eps I`` (``G`` scaled by the RMS
         demonstrated speed).
     lambda1, lambda2 : float, default=0.0
         Elastic-net weights on the coefficients of ``f / rms_speed``.
     sample_weight : ndarray of shape (n_samples,), default=None
     max_iter : int, default=5
-        Maximum (V, f) refinement rounds after a fallback to quadratic ``V``.
-    tol : float, default=1e-4
+        Maximum rounds of (margin V-step, f-step) refinement.
+    tol : float, default=1e-3
         Refinement stops when the loss improves by less than this fraction.
     solver : str, default="CLARABEL"
     solver_options : dict, default=None
@@ -282,44 +312,47 @@ def fit_certified_field(
     Q_quadratic = quadratic_lyapunov_gram(basis, higher_weight=10 * eps)
     best, last = None, None
 
-    def consider(Q, attempt, path):
+    def consider(Q, path):
+        # f-step for Q; keep the pair if it verifies and lowers the loss
         nonlocal best, last
+        attempt = fitter.field_step(Q, f"f-step ({path})")
         if attempt is None:
             return False
         coef, certificate = attempt
         last = (coef, Q, certificate, path)
-        if not certificate.verified:
-            return False
         loss = fitter.loss(coef)
-        if best is None or loss < best[4]:
-            best = (coef, Q, certificate, path, loss)
+        if not certificate.verified or (best is not None and loss >= best[4]):
+            return False
+        best = (coef, Q, certificate, path, loss)
         return True
 
     if quadratic:
-        consider(Q_quadratic, fitter.field_step(Q_quadratic, "f-step"), "quadratic")
+        consider(Q_quadratic, "quadratic")
     else:
-        Q_data = fitter.lyapunov_step(
-            lyapunov_data_program(Z, Zdot, weights, basis, eps=eps), "V-step (data)"
-        )
-        if Q_data is not None:
-            consider(Q_data, fitter.field_step(Q_data, "f-step"), "data")
+        for degree in sorted({beta, 1}, reverse=True):
+            # the V learned at degree 1 lifted to beta: a second start that
+            # can only help, as the data V of higher degree may fit f badly
+            degree_basis = monomial_exponents(n_dims, 1, degree)
+            Q_data = fitter.lyapunov_step(
+                lyapunov_data_program(Z, Zdot, weights, degree_basis, eps=eps),
+                len(degree_basis),
+                f"V-step (data, beta={degree})",
+            )
+            if Q_data is not None:
+                consider(_lift_gram(Q_data, basis, eps), f"data (beta={degree})")
         if best is None:
             # the data V left no certified field: start from a feasible pair
-            consider(Q_quadratic, fitter.field_step(Q_quadratic, "f-step"), "quadratic")
-            for _ in range(max_iter if best is not None else 0):
-                coef, Q_prev, _, _, loss = best
-                Q = fitter.lyapunov_step(
-                    lyapunov_sos_program(
-                        Z, Zdot, weights, structure, coef / fitter.speed_scale, eps=eps
-                    ),
-                    "V-step (keeps f certified)",
-                )
-                if Q is None or not consider(
-                    Q, fitter.field_step(Q, "f-step"), "quadratic+refined"
-                ):
-                    break
-                if best[4] > loss * (1 - tol):
-                    break
+            consider(Q_quadratic, "quadratic")
+        for _ in range(max_iter if best is not None else 0):
+            coef, _, _, path, loss = best
+            Q = fitter.lyapunov_step(
+                lyapunov_margin_program(structure, coef / fitter.speed_scale, eps=eps),
+                len(basis),
+                "V-step (margin for f)",
+            )
+            refined = path if path.endswith("+refined") else path + "+refined"
+            if Q is None or not consider(Q, refined) or best[4] > loss * (1 - tol):
+                break
 
     chosen = best if best is not None else last
     if chosen is None:

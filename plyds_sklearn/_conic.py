@@ -135,17 +135,28 @@ class ProgramBuilder:
         """Constrain ``sum_b matrices[b] @ x_b <= rhs``."""
         self._add_rows("nonneg", matrices, rhs)
 
-    def add_psd_triangle(self, name, size, *, shift=0.0):
-        """Constrain ``mat(x_name) - shift * I`` to be positive semidefinite.
+    def add_psd_triangle(self, name, size, *, shift=0.0, margin=None, margin_mask=None):
+        """Constrain ``mat(x_name) - diag(shift + x_margin * margin_mask)`` to be PSD.
 
         ``x_name`` holds the unscaled upper triangle of a ``size x size``
-        symmetric matrix, in the order of :func:`triangle_indices`.
+        symmetric matrix, in the order of :func:`triangle_indices`. ``shift``
+        is a number or one value per diagonal entry; ``margin`` optionally
+        names a one-variable block added to the diagonal entries where
+        ``margin_mask`` is true (all by default), to maximise a margin.
         """
         scale = _triangle_scaling(size)
         rows, cols = triangle_indices(size)
-        # b - A x = scale * (x - shift * vec(I))
-        rhs = -shift * scale * (rows == cols)
-        self._rows.append(("psd", size, {name: -sparse.diags(scale)}, rhs))
+        on_diagonal = rows == cols
+        shift_tri = np.zeros(rows.size)
+        shift_tri[on_diagonal] = np.broadcast_to(np.asarray(shift, dtype=float), (size,))
+        # b - A x = scale * (x - shift) - x_margin * mask
+        matrices = {name: -sparse.diags(scale)}
+        if margin is not None:
+            mask = np.ones(size) if margin_mask is None else np.asarray(margin_mask, float)
+            mask_tri = np.zeros(rows.size)
+            mask_tri[on_diagonal] = mask
+            matrices[margin] = mask_tri[:, None]
+        self._rows.append(("psd", size, matrices, -scale * shift_tri))
 
     def add_least_squares(self, matrices, target):
         """Add ``1/2 |sum_b matrices[b] @ x_b - target|^2`` to the objective."""

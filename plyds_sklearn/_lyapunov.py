@@ -9,9 +9,9 @@ Two convex V-steps learn ``Q``:
 - :func:`lyapunov_data_program` makes ``V`` decrease along the demonstrations:
   a hinge loss on ``grad V(z_s) . u_s / |z_s|`` with ``u_s`` the demonstrated
   direction of motion, linear in ``Q``;
-- :func:`lyapunov_sos_program` does the same while keeping a given field ``f``
-  certified by ``V``, so the f-step that follows stays feasible (DESIGN,
-  section 6).
+- :func:`lyapunov_margin_program` keeps a given field ``f`` certified by ``V``
+  with the largest margin, so the f-step that follows is feasible (DESIGN,
+  section 6) and has room to fit the data better.
 """
 
 import numpy as np
@@ -19,13 +19,14 @@ from scipy import sparse
 
 from ._conic import ProgramBuilder, triangle_indices
 from ._polynomial import evaluate_monomials, monomial_jacobian
+from ._sos import gram_margins
 
 __all__ = [
     "quadratic_lyapunov_gram",
     "lyapunov_values",
     "lyapunov_gradients",
     "lyapunov_data_program",
-    "lyapunov_sos_program",
+    "lyapunov_margin_program",
 ]
 
 # demanded decrease of the normalised directional derivative along the data
@@ -107,23 +108,32 @@ def lyapunov_data_program(Z, Zdot, weights, lyapunov_exponents, *, eps):
     return builder
 
 
-def lyapunov_sos_program(Z, Zdot, weights, structure, coef, *, eps):
-    """The V-step that keeps the field ``coef`` certified.
+def lyapunov_margin_program(structure, coef, *, eps):
+    """The V-step that keeps the field ``coef`` certified, with the most room.
 
-    Same objective as :func:`lyapunov_data_program`, plus the decrease
-    condition ``-(grad V . f) = w^T G w``, ``G >= eps I`` for the fixed field,
-    which is linear in ``Q``.
+    Maximises ``t`` subject to ``-(grad V . f) = w^T G w`` for the fixed field
+    (linear in ``Q``), ``G`` above its margins plus ``t`` on the linear
+    monomials, ``Q >= eps I`` and ``trace(Q) = 1``.
+    The current field stays feasible for the next f-step, which can then move
+    towards the data by the extra margin ``t``.
+
+    Returns
+    -------
+    builder : ProgramBuilder
+        Blocks ``"lyap"`` (triangle of ``Q``), ``"gram"`` and ``"margin"``.
     """
-    H, w = _directional_derivative_rows(
-        Z, Zdot, weights, structure.lyapunov_exponents
-    )
     builder = ProgramBuilder()
     _add_lyapunov_block(builder, structure.lyapunov_exponents.shape[0], eps)
-    _add_hinge(builder, H, w)
     builder.add_variables("gram", structure.n_gram_tri)
+    builder.add_variables("margin", 1)
+    builder.add_linear_cost("margin", -1.0)
     derivative = structure.derivative_map_for_field(coef)
     builder.add_equality(
         {"lyap": derivative, "gram": structure.gram_map}, np.zeros(derivative.shape[0])
     )
-    builder.add_psd_triangle("gram", structure.gram_exponents.shape[0], shift=eps)
+    margins = gram_margins(structure.gram_exponents, eps)
+    builder.add_psd_triangle(
+        "gram", structure.gram_exponents.shape[0], shift=margins, margin="margin",
+        margin_mask=margins == eps,
+    )
     return builder

@@ -141,6 +141,9 @@ class MonomialIndex:
 
     def ids(self, exponents):
         """Positions of ``exponents`` rows in the index; KeyError if unknown."""
+        exponents = np.asarray(exponents)
+        if exponents.size and (exponents.min() < 0 or exponents.max() >= self.base):
+            raise KeyError("some monomials are not in the index")
         packed = self._pack(exponents)
         pos = np.searchsorted(self.keys, packed)
         pos = np.minimum(pos, len(self.keys) - 1)

@@ -29,9 +29,10 @@ class PolynomialLyapunov:
     exponents : ndarray of shape (n_basis, n_dims)
         Monomial basis ``m`` (degrees ``1..beta``) in normalised coordinates.
     path : str
-        How ``Q`` was found: ``"quadratic"`` (fixed), ``"data"`` (the data
-        V-step) or ``"quadratic+refined"`` (alternating steps from the
-        quadratic ``V`` after the data V-step left no certified field).
+        How ``Q`` was found: ``"quadratic"`` (fixed or fallback),
+        ``"data (beta=k)"`` (the data V-step of degree ``2k``, lifted to
+        ``beta``), with ``"+refined"`` when alternating margin V-steps and
+        f-steps lowered the loss further.
     """
 
     gram: np.ndarray
@@ -77,13 +78,18 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         Weight of the squared Frobenius norm of the coefficients.
         Both penalties act on the coefficients of ``f`` in normalised
         coordinates, with velocities divided by their RMS.
-    eps : float, default=1e-3
-        Margin of the certificate: ``Q >= eps I`` and ``G >= eps I`` (see
-        Notes), far above the solver's tolerance (1e-8).
+    eps : float, default=1e-2
+        Margin of the certificate: ``Q >= eps I`` and ``-Vdot >= eps |z|^2``
+        (see Notes), far above the solver's tolerance (1e-8). It is relative to the
+        RMS demonstrated speed, and bounds the guaranteed rate of convergence
+        from below: with ``beta=1``, ``V`` decays at least like
+        ``exp(-eps * rms_speed / scale_ * t)``. Larger values converge faster
+        from far away and fit slightly worse.
     max_iter : int, default=5
-        Maximum rounds of alternating (V, f) refinement, used when the V
-        learned from the data leaves no certifiable field.
-    tol : float, default=1e-4
+        Maximum rounds of alternating refinement after the first certified
+        pair: a V-step that gives the current field the largest margin, then
+        an f-step, while the training loss improves.
+    tol : float, default=1e-3
         Refinement stops when the training loss improves by less than this
         fraction.
     solver : str, default="CLARABEL"
@@ -141,11 +147,12 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     ``1..beta`` and ``Q >= eps I``, so ``V`` is positive definite and radially
     unbounded. The certificate is the polynomial identity
 
-    ``-(grad V . f)(z) = w(z)^T G w(z)``, ``G >= eps I``,
+    ``-(grad V . f)(z) = w(z)^T G w(z)``, ``G`` positive definite,
 
     with ``w`` all monomials of degree ``1..alpha+beta-1``, matched
-    coefficient by coefficient. It gives ``Vdot(z) <= -eps |z|^2`` for every
-    ``z``, hence global asymptotic stability by Lyapunov's theorem.
+    coefficient by coefficient (``G >= eps I`` on the linear monomials). It
+    gives ``Vdot(z) <= -eps |z|^2`` for every ``z``, hence global asymptotic
+    stability by Lyapunov's theorem.
     ``grad V . f`` has odd degree ``2*alpha + 2*beta - 1``, which no sum of
     squares has: its top-degree coefficients are matched to zero, which
     constrains the top-degree terms of ``f`` (they can only move along level
@@ -155,13 +162,19 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     certificate does not verify raises ``CertificateError`` (or warns, see
     ``on_uncertified``).
 
+    The margin on ``G`` is ``eps`` on the linear monomials (hence the bound
+    above) and ``1e-4 * eps`` on the others, so ``G`` is positive definite
+    with room for solver error without forcing a fast decrease far away.
+
     The problem is bilinear in ``(V, f)``. With ``lyapunov="learned"``, ``fit``
-    first learns ``Q`` so that ``V`` decreases along the demonstrations (a
-    hinge loss, convex in ``Q``), then fits ``f`` for that ``V`` (least
-    squares with the SOS constraint, convex). If that leaves no certifiable
-    ``f`` it starts again from the quadratic ``V`` and alternates V-steps that
-    keep the current ``f`` certified with f-steps, and warns with
-    :class:`~sklearn.exceptions.ConvergenceWarning`.
+    learns ``Q`` so that ``V`` decreases along the demonstrations (a hinge
+    loss, convex in ``Q``; for ``beta > 1`` also the quadratic one, lifted),
+    fits ``f`` for each such ``V`` (least squares with the SOS constraint,
+    convex) and keeps the best certified pair. It then alternates V-steps
+    that give the current ``f`` the largest margin (so the next f-step is
+    feasible and has room) with f-steps, while the loss improves. If no data
+    ``V`` admits a certified ``f`` it starts from the quadratic ``V``, which
+    always does, and warns with :class:`~sklearn.exceptions.ConvergenceWarning`.
 
     References
     ----------
@@ -176,7 +189,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     >>> model = PolynomialDSRegressor(alpha=1).fit(X, -X)
     >>> model.certificate_.verified
     True
-    >>> np.round(model.predict([[0.5, 0.0]]), 3)
+    >>> np.round(model.predict([[0.5, 0.0]]), 3) + 0.0
     array([[-0.5,  0. ]])
     """
 
@@ -204,9 +217,9 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         attractor=None,
         lambda1=0.0,
         lambda2=0.0,
-        eps=1e-3,
+        eps=1e-2,
         max_iter=5,
-        tol=1e-4,
+        tol=1e-3,
         solver="CLARABEL",
         solver_options=None,
         on_uncertified="raise",
@@ -292,12 +305,12 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
             if self.on_uncertified == "raise":
                 raise CertificateError(message)
             warnings.warn(message, UserWarning, stacklevel=2)
-        elif result.lyapunov_path == "quadratic+refined":
+        elif self.lyapunov == "learned" and result.lyapunov_path.startswith("quadratic"):
             warnings.warn(
-                f"the Lyapunov function learned from the data left no certifiable "
+                f"the Lyapunov functions learned from the data left no certifiable "
                 f"field for alpha={self.alpha}, beta={self.beta}; fitted from the "
                 "quadratic one with alternating refinement instead "
-                "(lyapunov_.path == 'quadratic+refined'). The certificate is "
+                f"(lyapunov_.path == {result.lyapunov_path!r}). The certificate is "
                 "verified.",
                 ConvergenceWarning,
                 stacklevel=2,
@@ -317,7 +330,8 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         -------
         V : ndarray of shape (n_samples,)
         """
-        return self.lyapunov_(self._validate_positions(X))
+        Z = self._validate_positions(X)
+        return self.lyapunov_(Z)
 
     def lyapunov_derivative(self, X):
         """Time derivative of ``V`` along the learned field at positions ``X``.

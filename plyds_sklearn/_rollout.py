@@ -17,7 +17,8 @@ def speed_limited(velocity, max_speed):
     """``velocity * min(1, max_speed / |velocity|)``, row by row."""
     velocity = np.asarray(velocity, dtype=float)
     speed = np.linalg.norm(velocity, axis=-1, keepdims=True)
-    return velocity * np.minimum(1.0, max_speed / np.maximum(speed, np.finfo(float).tiny))
+    too_fast = speed > max_speed
+    return np.where(too_fast, velocity * (max_speed / np.where(too_fast, speed, 1.0)), velocity)
 
 
 def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed):

@@ -7,7 +7,11 @@ Notation (normalised coordinates ``z``, see DESIGN):
 - Lyapunov candidate ``V(z) = m(z)^T Q m(z)``, ``m`` = monomials of degree
   ``1..beta``;
 - decrease certificate ``-(grad V . f)(z) = w(z)^T G w(z)`` with
-  ``G >= eps I``, ``w`` = monomials of degree ``1..alpha+beta-1``.
+  ``G >= diag(margins)``, ``w`` = monomials of degree ``1..alpha+beta-1``;
+  the margin is ``eps`` on the degree-1 monomials (so ``-Vdot >= eps |z|^2``)
+  and ``eps * HIGH_DEGREE_MARGIN`` on the others, which keeps ``G`` positive
+  definite (robust to solver tolerance) without demanding a fast decrease
+  far away.
 
 Why ``w`` stops at degree ``alpha + beta - 1``: ``grad V . f`` has odd degree
 ``2*alpha + 2*beta - 1``. A sum of squares has even degree and the top-degree
@@ -18,8 +22,7 @@ The odd top-degree coefficients of ``grad V . f`` are not dropped: they are
 matched against zero (``unmatched`` rows below), which constrains the top
 degree of ``f`` to be "rotational" with respect to ``V``.
 
-With ``G >= eps I`` and ``|w(z)|^2 >= |z|^2`` this gives
-``Vdot(z) <= -eps |z|^2`` for every ``z``; with ``Q >= eps I``,
+With these margins ``Vdot(z) <= -eps |z|^2`` for every ``z``; with ``Q >= eps I``,
 ``V(z) >= eps |z|^2`` is positive definite and radially unbounded, and
 Lyapunov's theorem gives global asymptotic stability of ``z = 0``.
 """
@@ -33,7 +36,16 @@ from scipy import sparse
 from ._conic import triangle_indices, triangle_to_matrix
 from ._polynomial import MonomialIndex, monomial_exponents
 
-__all__ = ["DecreaseStructure", "decrease_structure", "Certificate", "verify_certificate"]
+__all__ = [
+    "Certificate",
+    "DecreaseStructure",
+    "decrease_structure",
+    "gram_margins",
+    "verify_certificate",
+]
+
+# margin of G on monomials of degree >= 2, relative to eps
+HIGH_DEGREE_MARGIN = 1e-4
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,6 +113,12 @@ class DecreaseStructure:
         data = self._values * np.asarray(coef).ravel()[self._field_coef]
         shape = (len(self.monomials), self.n_lyapunov_tri)
         return sparse.csr_matrix((data, (self._rows, self._lyap_tri)), shape=shape)
+
+
+def gram_margins(gram_exponents, eps):
+    """Lower bounds of the diagonal of ``G``: ``eps`` on linear monomials."""
+    linear = np.asarray(gram_exponents).sum(axis=1) == 1
+    return np.where(linear, eps, eps * HIGH_DEGREE_MARGIN)
 
 
 def _gram_products(exponents):
@@ -181,8 +199,11 @@ class Certificate:
     lyapunov_min_eigenvalue : float
         Smallest eigenvalue of ``Q`` (``V(z) >= this * |z|^2``).
     gram_min_eigenvalue : float
-        Smallest eigenvalue of the repaired Gram matrix ``G``
-        (``Vdot(z) <= -this * |z|^2``).
+        Smallest eigenvalue of the repaired Gram matrix ``G``; positive means
+        ``Vdot(z) < 0`` for every ``z != 0``.
+    decrease_rate : float
+        The largest ``c`` with ``G - c E`` positive semidefinite, ``E`` the
+        identity on the linear monomials: ``Vdot(z) <= -c |z|^2``.
     matching_residual : float
         Largest coefficient mismatch between ``-grad V . f`` and the solver's
         ``w^T G w``, before the repair (a measure of solver accuracy).
@@ -202,6 +223,7 @@ class Certificate:
     verified: bool
     lyapunov_min_eigenvalue: float
     gram_min_eigenvalue: float
+    decrease_rate: float
     matching_residual: float
     top_degree_residual: float
     gram: np.ndarray
@@ -275,10 +297,12 @@ def verify_certificate(structure, lyapunov_gram, coef, gram, *, eps, rtol=1e-9):
             f"smallest eigenvalue of G is {g_min:.3g} (needs > {g_floor:.1g})"
         )
     verified = not failures
+    rate = _decrease_rate(G_repaired, structure.gram_exponents) if verified else 0.0
     if verified:
         message = (
-            f"verified: V >= {q_min:.3g}*|z|^2 and Vdot <= -{g_min:.3g}*|z|^2 "
-            f"(solver mismatch {matching_residual:.1g} repaired)"
+            f"V >= {q_min:.3g}*|z|^2 and Vdot <= -{rate:.3g}*|z|^2, "
+            f"smallest Gram eigenvalue {g_min:.3g} (solver mismatch "
+            f"{matching_residual:.1g} repaired)"
         )
     else:
         message = "not verified: " + "; ".join(failures)
@@ -286,6 +310,7 @@ def verify_certificate(structure, lyapunov_gram, coef, gram, *, eps, rtol=1e-9):
         verified=verified,
         lyapunov_min_eigenvalue=q_min,
         gram_min_eigenvalue=g_min,
+        decrease_rate=rate,
         matching_residual=matching_residual,
         top_degree_residual=top_residual,
         gram=G_repaired,
@@ -293,3 +318,16 @@ def verify_certificate(structure, lyapunov_gram, coef, gram, *, eps, rtol=1e-9):
         eps=float(eps),
         message=message,
     )
+
+
+def _decrease_rate(G, gram_exponents):
+    # largest c with G - c E >= 0 (E: identity on the linear block), for a
+    # positive definite G: the smallest eigenvalue of the Schur complement
+    linear = np.asarray(gram_exponents).sum(axis=1) == 1
+    A = G[np.ix_(linear, linear)]
+    if linear.all():
+        return float(np.linalg.eigvalsh(A)[0])
+    B = G[np.ix_(linear, ~linear)]
+    C = G[np.ix_(~linear, ~linear)]
+    schur = A - B @ np.linalg.solve(C, B.T)
+    return float(np.linalg.eigvalsh((schur + schur.T) / 2)[0])

@@ -1,0 +1,157 @@
+"""scikit-learn conformance of the estimators."""
+
+import pickle
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from sklearn.base import clone
+from sklearn.model_selection import GridSearchCV, GroupKFold, cross_val_score
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import FunctionTransformer
+from sklearn.utils.estimator_checks import parametrize_with_checks
+
+from plyds_sklearn import PolynomialDSRegressor
+
+ESTIMATORS = [PolynomialDSRegressor(alpha=1)]
+
+# A dynamical system maps positions to velocities of the same dimension, so
+# fit rejects y whose shape differs from X's with "y must have the same shape
+# as X". Each check below fails for that reason alone (it feeds y of shape
+# (n_samples,) or (n_samples, k) with k != n_features), except where noted.
+_Y_SHAPE = "feeds y of another shape than X; fit requires y.shape == X.shape"
+EXPECTED_FAILED_CHECKS = {
+    name: _Y_SHAPE
+    for name in [
+        "check_fit_score_takes_y",
+        "check_estimators_overwrite_params",
+        "check_dont_overwrite_parameters",
+        "check_estimators_fit_returns_self",
+        "check_readonly_memmap_input",
+        "check_n_features_in_after_fitting",
+        "check_positive_only_tag_during_fit",
+        "check_estimators_dtypes",
+        "check_sample_weights_pandas_series",
+        "check_sample_weights_not_an_array",
+        "check_sample_weights_list",
+        "check_all_zero_sample_weights_error",
+        "check_sample_weights_shape",
+        "check_sample_weights_not_overwritten",
+        "check_sample_weight_equivalence_on_dense_data",
+        "check_dtype_object",
+        "check_pipeline_consistency",
+        "check_estimators_nan_inf",
+        "check_estimators_pickle",
+        "check_f_contiguous_array_estimator",
+        "check_regressor_data_not_an_array",
+        "check_regressor_multioutput",
+        "check_regressors_no_decision_function",
+        "check_regressors_int",
+        "check_non_transformer_estimators_n_iter",
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_dict_unchanged",
+        "check_fit_idempotent",
+        "check_fit_check_is_fitted",
+        "check_n_features_in",
+        "check_fit2d_predict1d",
+    ]
+}
+EXPECTED_FAILED_CHECKS["check_regressors_train"] = (
+    _Y_SHAPE + "; it also sets alpha = 0.01, taking alpha for a penalty, while "
+    "here alpha is the integer half-degree of the polynomial"
+)
+
+
+def _expected_failed_checks(estimator):
+    return EXPECTED_FAILED_CHECKS
+
+
+@parametrize_with_checks(ESTIMATORS, expected_failed_checks=_expected_failed_checks)
+def test_sklearn_compatible_estimator(estimator, check):
+    check(estimator)
+
+
+def test_expected_failures_fail_for_the_stated_reason():
+    # guard the list above: run each check and read the error that fit raised
+    from sklearn.utils.estimator_checks import check_estimator
+
+    results = check_estimator(clone(ESTIMATORS[0]), on_fail=None)
+    failed = {r["check_name"]: r["exception"] for r in results if r["status"] == "failed"}
+    assert set(failed) == set(EXPECTED_FAILED_CHECKS)
+    for name, exc in failed.items():
+        text = f"{exc} {exc.__cause__ or ''} {exc.__context__ or ''}"
+        if name == "check_regressors_train":
+            assert "'alpha' parameter" in text
+        else:
+            assert "same shape as X" in text, (name, text)
+
+
+@pytest.fixture(scope="module")
+def demos(spiral_demos):
+    return spiral_demos
+
+
+def test_clone_and_params():
+    model = PolynomialDSRegressor(alpha=2, beta=2, eps=0.05, attractor=[1.0, 2.0])
+    params = model.get_params()
+    assert params["alpha"] == 2 and params["beta"] == 2 and params["eps"] == 0.05
+    twin = clone(model)
+    assert twin.get_params() == params and twin is not model
+    twin.set_params(alpha=3, lyapunov="quadratic")
+    assert twin.alpha == 3 and model.alpha == 2
+
+
+def test_grid_search_over_alpha_with_group_kfold(demos):
+    X, y, groups = demos
+    search = GridSearchCV(
+        PolynomialDSRegressor(), {"alpha": [1, 2]}, cv=GroupKFold(n_splits=3)
+    )
+    search.fit(X, y, groups=groups)
+    assert search.best_params_["alpha"] in (1, 2)
+    assert search.best_estimator_.certificate_.verified
+    assert search.best_score_ > 0.99  # the spiral is linear: R^2 ~ 1
+    assert search.cv_results_["mean_test_score"].shape == (2,)
+
+
+def test_cross_val_score_splits_whole_demonstrations(demos):
+    X, y, groups = demos
+    scores = cross_val_score(PolynomialDSRegressor(alpha=1), X, y, groups=groups,
+                             cv=GroupKFold(n_splits=3))
+    assert np.all(scores > 0.99)
+
+
+def test_inside_a_pipeline(demos):
+    X, y, _ = demos
+    # positions given in cm, converted to the units of y (m) by a first step
+    to_m = FunctionTransformer(lambda X: X / 100.0)
+    pipe = make_pipeline(to_m, PolynomialDSRegressor(alpha=1))
+    pipe.fit(100.0 * X, y)
+    direct = PolynomialDSRegressor(alpha=1).fit(X, y)
+    assert_allclose(pipe.predict(100.0 * X[:20]), direct.predict(X[:20]), rtol=1e-6)
+    assert pipe.score(100.0 * X, y) > 0.99
+
+
+def test_pickle_round_trip(demos):
+    X, y, _ = demos
+    model = PolynomialDSRegressor(alpha=2).fit(X, y)
+    restored = pickle.loads(pickle.dumps(model))
+    assert_allclose(restored.predict(X), model.predict(X), rtol=0, atol=0)
+    assert restored.certificate_.verified
+    assert_allclose(restored.certificate_.gram, model.certificate_.gram)
+    assert_allclose(restored.rollout(X[:3], dt=0.01, n_steps=20),
+                    model.rollout(X[:3], dt=0.01, n_steps=20))
+
+
+def test_unfitted_use_raises(demos):
+    from sklearn.exceptions import NotFittedError
+
+    X, _, _ = demos
+    model = PolynomialDSRegressor()
+    for method in (model.predict, model.lyapunov_value, model.lyapunov_derivative):
+        with pytest.raises(NotFittedError):
+            method(X)
+    with pytest.raises(NotFittedError):
+        model.rollout(X[:1], dt=0.1, n_steps=2)
+    with pytest.raises(NotFittedError):
+        model.equations()

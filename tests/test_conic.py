@@ -1,0 +1,63 @@
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from plyds_sklearn._conic import (
+    ProgramBuilder,
+    solve_conic,
+    triangle_indices,
+    triangle_to_matrix,
+)
+
+
+def _nearest_psd_program(target):
+    # min 1/2 |X - target|_F^2 over PSD X with X >= 0.1 I, written on the triangle
+    n = target.shape[0]
+    rows, cols = triangle_indices(n)
+    weight = np.where(rows == cols, 1.0, np.sqrt(2.0))
+    builder = ProgramBuilder()
+    builder.add_variables("X", rows.size)
+    builder.add_least_squares({"X": np.diag(weight)}, weight * target[rows, cols])
+    builder.add_psd_triangle("X", n, shift=0.1)
+    return builder
+
+
+def test_clarabel_direct_and_cvxpy_agree_with_projection():
+    rng = np.random.default_rng(0)
+    M = rng.normal(size=(4, 4))
+    target = (M + M.T) / 2
+    builder = _nearest_psd_program(target)
+    direct = solve_conic(builder.build())
+    through_cvxpy = solve_conic(builder.build(), backend="cvxpy")
+    assert direct.success and through_cvxpy.success
+    # closed form: clip eigenvalues at 0.1
+    vals, vecs = np.linalg.eigh(target)
+    expected = (vecs * np.maximum(vals, 0.1)) @ vecs.T
+    for solution in (direct, through_cvxpy):
+        X = triangle_to_matrix(builder.block(solution.x, "X"), 4)
+        assert_allclose(X, expected, atol=1e-6)
+
+
+def test_infeasible_program_reports_failure():
+    builder = ProgramBuilder()
+    builder.add_variables("x", 1)
+    builder.add_inequality({"x": [[1.0]]}, [-1.0])  # x <= -1
+    builder.add_inequality({"x": [[-1.0]]}, [-1.0])  # x >= 1
+    solution = solve_conic(builder.build())
+    assert not solution.success
+    assert solution.x is None
+    assert "Infeasible" in solution.status
+
+
+def test_builder_rejects_wrong_block_shape():
+    builder = ProgramBuilder()
+    builder.add_variables("x", 2)
+    builder.add_equality({"x": [[1.0, 2.0, 3.0]]}, [0.0])
+    with pytest.raises(ValueError, match="expected"):
+        builder.build()
+
+
+def test_unknown_backend():
+    builder = _nearest_psd_program(np.eye(2))
+    with pytest.raises(ValueError, match="backend"):
+        solve_conic(builder.build(), backend="mosek-direct")

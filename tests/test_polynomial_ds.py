@@ -1,0 +1,338 @@
+"""Behaviour of PolynomialDSRegressor: certificates, convergence, units, errors."""
+
+import warnings
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from sklearn.exceptions import ConvergenceWarning
+
+from plyds_sklearn import CertificateError, PolynomialDSRegressor
+from plyds_sklearn.metrics import paper_mse
+
+from conftest import simulate
+
+MOTIONS = ["Sine", "Angle", "CShape"]
+
+
+def _fit_quietly(model, X, y):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        return model.fit(X, y)
+
+
+def _box(X, factor):
+    low, high = X.min(axis=0), X.max(axis=0)
+    center, half = (low + high) / 2, factor * (high - low) / 2
+    return center - half, center + half
+
+
+@pytest.fixture(scope="module")
+def fitted_lasa(lasa):
+    """One fit per (motion, alpha, beta), shared by the tests below."""
+    models = {}
+    for name in MOTIONS:
+        motion = lasa(name)
+        for alpha in (1, 2, 3):
+            for beta in (1, 2):
+                models[name, alpha, beta] = _fit_quietly(
+                    PolynomialDSRegressor(alpha=alpha, beta=beta),
+                    motion.data, motion.target,
+                )
+    return models
+
+
+@pytest.mark.parametrize("name", MOTIONS)
+@pytest.mark.parametrize("alpha", [1, 2, 3])
+@pytest.mark.parametrize("beta", [1, 2])
+def test_certificate_holds_far_beyond_the_data(fitted_lasa, lasa, name, alpha, beta):
+    model = fitted_lasa[name, alpha, beta]
+    motion = lasa(name)
+    assert model.certificate_.verified, model.certificate_.message
+    assert model.certificate_.top_degree_residual < 1e-9
+    assert np.linalg.eigvalsh(model.lyapunov_.gram)[0] > 0
+
+    rng = np.random.default_rng(alpha + 10 * beta)
+    # independently of the certificate: V > 0 and Vdot < 0 at random points
+    # of a box 20 times the data range (and the field vanishes at the target)
+    low, high = _box(motion.data, 20.0)
+    X = rng.uniform(low, high, size=(5000, 2))
+    assert np.all(model.lyapunov_value(X) > 0)
+    assert np.all(model.lyapunov_derivative(X) < 0)
+    assert_allclose(model.predict(model.attractor_[None]), 0.0, atol=1e-12)
+    assert model.lyapunov_value(model.attractor_[None])[0] == 0.0
+
+    # rollouts from 500 random starts in a box 5x the data range converge
+    low, high = _box(motion.data, 5.0)
+    starts = rng.uniform(low, high, size=(500, 2))
+    paths = model.rollout(starts, dt=0.05, n_steps=3000)
+    final_distance = np.linalg.norm(paths[:, -1] - model.attractor_, axis=1)
+    assert np.all(np.isfinite(paths))
+    assert final_distance.max() < 0.5  # mm; the data spans ~50 mm
+    V = model.lyapunov_value(paths.reshape(-1, 2)).reshape(500, -1)
+    assert np.all(np.diff(V, axis=1) <= 1e-12 * V[:, :1])
+
+
+def test_speed_limit_is_what_keeps_far_rollouts_sound(fitted_lasa, lasa):
+    # DESIGN section 6: fixed-step RK4 of the raw degree-6 field from far
+    # starts blows up numerically although the system converges
+    model = fitted_lasa["Sine", 3, 1]
+    low, high = _box(lasa("Sine").data, 5.0)
+    starts = np.random.default_rng(3).uniform(low, high, size=(200, 2))
+    with np.errstate(all="ignore"):
+        raw = model.rollout(starts, dt=0.05, n_steps=400, max_speed=np.inf)
+        raw_distance = np.linalg.norm(raw[:, -1], axis=1)
+    diverged = ~(raw_distance < 1.0)  # NaN counts as diverged
+    assert diverged.mean() > 0.2
+    capped = model.rollout(starts, dt=0.05, n_steps=3000)
+    assert np.linalg.norm(capped[:, -1], axis=1).max() < 0.5
+
+
+def test_learned_lyapunov_beats_quadratic_on_angle(lasa):
+    # "Angle" moves away from its target for a while: |x|^2 cannot decrease
+    motion = lasa("Angle")
+    outward = np.mean(np.sum(motion.data * motion.target, axis=1) > 0)
+    assert outward > 0.1
+    learned = PolynomialDSRegressor(alpha=3).fit(motion.data, motion.target)
+    quadratic = PolynomialDSRegressor(alpha=3, lyapunov="quadratic").fit(
+        motion.data, motion.target
+    )
+    mse_learned = paper_mse(motion.target, learned.predict(motion.data))
+    mse_quadratic = paper_mse(motion.target, quadratic.predict(motion.data))
+    assert mse_learned < 0.9 * mse_quadratic
+    assert_allclose(learned.training_loss_, mse_learned, rtol=1e-9)
+    # the fixed V is |x|^2 up to a factor: Q proportional to the identity
+    Q = quadratic.lyapunov_.gram
+    assert_allclose(Q, np.eye(2) * Q[0, 0])
+
+
+def test_recovers_a_known_3d_linear_system():
+    A = np.array([[-1.0, 2.0, 0.0], [-2.0, -1.0, 0.5], [0.0, -0.5, -0.8]])
+    rng = np.random.default_rng(0)
+    X, y, _ = simulate(lambda X: X @ A.T, rng.normal(size=(5, 3)) * 2, dt=0.02,
+                       n_steps=200)
+    model = PolynomialDSRegressor(alpha=1).fit(X, y)
+    assert model.certificate_.verified
+    test_points = rng.normal(size=(100, 3))
+    assert_allclose(model.predict(test_points), test_points @ A.T, atol=2e-3)
+    paths = model.rollout(rng.uniform(-10, 10, size=(200, 3)), dt=0.05, n_steps=800)
+    assert np.linalg.norm(paths[:, -1], axis=1).max() < 1e-3
+
+
+def test_recovers_a_known_1d_cubic_system():
+    def field(X):
+        return -X - X**3
+
+    X, y, _ = simulate(field, [[-2.0], [1.5], [2.5]], dt=0.01, n_steps=300)
+    model = PolynomialDSRegressor(alpha=2).fit(X, y)
+    assert model.certificate_.verified
+    grid = np.linspace(-2, 2, 41)[:, None]
+    assert_allclose(model.predict(grid), field(grid), atol=1e-3)
+    # 1-D velocities may be given as a vector
+    model_1d = PolynomialDSRegressor(alpha=2).fit(X, y.ravel())
+    assert_allclose(model_1d.coef_, model.coef_)
+    assert model.predict(grid).shape == (41, 1)
+
+
+def test_change_of_units_gives_the_same_field(lasa):
+    motion = lasa("Sine")
+    X, y = motion.data[::5], motion.target[::5]
+    base = PolynomialDSRegressor(alpha=2).fit(X, y)
+    scaled = PolynomialDSRegressor(alpha=2).fit(1000 * X, 1000 * y)
+    # identical programs up to rounding; the interior-point path amplifies
+    # rounding to about the solver's tolerance
+    assert_allclose(scaled.coef_, base.coef_, rtol=1e-4, atol=1e-6)
+    assert_allclose(scaled.predict(1000 * X[:50]), 1000 * base.predict(X[:50]),
+                    rtol=1e-4, atol=1e-3)
+
+    shift = np.array([120.0, -40.0])
+    shifted = PolynomialDSRegressor(alpha=2, attractor=shift).fit(X + shift, y)
+    assert_allclose(shifted.attractor_, shift)
+    assert_allclose(shifted.predict(X[:50] + shift), base.predict(X[:50]),
+                    rtol=1e-4, atol=1e-6)
+    assert_allclose(shifted.predict(shift[None]), 0.0, atol=1e-12)
+
+
+def test_sample_weight_equals_repetition(spiral_demos):
+    X, y, _ = spiral_demos
+    rng = np.random.default_rng(0)
+    counts = rng.integers(1, 4, size=len(X))
+    # fixed V: exact equivalence (the data V-step subsamples, so the learned V
+    # sees other samples of a repeated data set)
+    weighted = PolynomialDSRegressor(alpha=2, lyapunov="quadratic").fit(
+        X, y, sample_weight=counts
+    )
+    repeated = PolynomialDSRegressor(alpha=2, lyapunov="quadratic").fit(
+        np.repeat(X, counts, axis=0), np.repeat(y, counts, axis=0)
+    )
+    assert_allclose(weighted.predict(X), repeated.predict(X), rtol=1e-5, atol=1e-6)
+
+
+def test_rollout_shape_speed_limit_and_single_start(spiral_demos):
+    X, y, _ = spiral_demos
+    model = PolynomialDSRegressor(alpha=2).fit(X, y)
+    paths = model.rollout(X[:4], dt=0.01, n_steps=50)
+    assert paths.shape == (4, 51, 2)
+    assert_allclose(paths[:, 0], X[:4])
+    assert model.rollout(X[0], dt=0.01, n_steps=5).shape == (1, 6, 2)
+    far = model.rollout([[500.0, -300.0]], dt=0.01, n_steps=100, max_speed=2.0)
+    steps = np.linalg.norm(np.diff(far[0], axis=0), axis=1)
+    assert steps.max() <= 2.0 * 0.01 * (1 + 1e-9)
+
+
+def test_lyapunov_derivative_is_the_time_derivative_of_v(spiral_demos):
+    X, y, _ = spiral_demos
+    model = PolynomialDSRegressor(alpha=2, beta=2).fit(X, y)
+    path = model.rollout(X[:3], dt=1e-4, n_steps=2, max_speed=np.inf)
+    V = model.lyapunov_value(path.reshape(-1, 2)).reshape(3, 3)
+    numeric = (V[:, 2] - V[:, 0]) / 2e-4
+    assert_allclose(model.lyapunov_derivative(path[:, 1]), numeric, rtol=1e-5)
+
+
+def test_equations_are_readable(spiral_demos):
+    X, y, _ = spiral_demos
+    text = PolynomialDSRegressor(alpha=1).fit(X, y).equations(precision=3)
+    lines = text.splitlines()
+    assert lines[0].startswith("z0 = (x0 - 0) /")
+    assert lines[2].startswith("dz0/dt = ") and lines[3].startswith("dz1/dt = ")
+    assert lines[4].startswith("V = ") and "z0^2" in lines[4]
+
+
+def test_dataframe_feature_names(spiral_demos):
+    pd = pytest.importorskip("pandas")
+    X, y, _ = spiral_demos
+    frame = pd.DataFrame(X, columns=["px", "py"])
+    model = PolynomialDSRegressor(alpha=1).fit(frame, y)
+    assert list(model.feature_names_in_) == ["px", "py"]
+    assert "(px - 0)" in model.equations()
+    assert_allclose(model.predict(frame), PolynomialDSRegressor(alpha=1).fit(X, y).predict(X))
+
+
+def test_fallback_to_quadratic_lyapunov_is_certified_and_warns(lasa, monkeypatch):
+    # make every data V-step infeasible (as a V fitted to the data alone can
+    # leave no certified field, DESIGN section 6): the fit must start from the
+    # quadratic V, refine, stay certified and say so
+    import plyds_sklearn._certified_fit as core
+
+    def infeasible(*args, **kwargs):
+        builder = data_program(*args, **kwargs)
+        n_tri = builder.block(np.zeros(10**6), "lyap").size
+        builder.add_equality({"lyap": np.zeros((1, n_tri))}, [1.0])  # 0 == 1
+        return builder
+
+    data_program = core.lyapunov_data_program
+    monkeypatch.setattr(core, "lyapunov_data_program", infeasible)
+    motion = lasa("Angle")
+    with pytest.warns(ConvergenceWarning, match="quadratic"):
+        model = PolynomialDSRegressor(alpha=2, beta=2).fit(motion.data, motion.target)
+    assert model.lyapunov_.path.startswith("quadratic")
+    assert model.certificate_.verified
+    assert [h["status"] for h in model.fit_history_][:2] == ["PrimalInfeasible"] * 2
+    losses = [h["loss"] for h in model.fit_history_ if "loss" in h]
+    accepted = np.minimum.accumulate(losses)
+    assert model.training_loss_ == pytest.approx(accepted[-1] * model.scale_**2)
+
+
+def test_refinement_never_increases_the_loss(lasa):
+    motion = lasa("GShape")
+    once = PolynomialDSRegressor(alpha=2, beta=2, max_iter=0).fit(motion.data, motion.target)
+    refined = PolynomialDSRegressor(alpha=2, beta=2, max_iter=5).fit(motion.data, motion.target)
+    assert refined.certificate_.verified
+    assert refined.training_loss_ <= once.training_loss_ * (1 + 1e-9)
+
+
+def test_other_cvxpy_solver(lasa):
+    motion = lasa("Sine")
+    X, y = motion.data[::10], motion.target[::10]
+    clarabel = PolynomialDSRegressor(alpha=2).fit(X, y)
+    scs = PolynomialDSRegressor(
+        alpha=2, solver="SCS", solver_options={"eps": 1e-7, "max_iters": 20000}
+    ).fit(X, y)
+    assert scs.certificate_.verified
+    # SCS (first order) is less accurate; the verifier does not care
+    assert paper_mse(y, scs.predict(X)) == pytest.approx(
+        paper_mse(y, clarabel.predict(X)), rel=0.05
+    )
+
+
+def test_solver_failure_raises_certificate_error(spiral_demos):
+    X, y, _ = spiral_demos
+    with pytest.raises(CertificateError, match="every solve failed"):
+        PolynomialDSRegressor(alpha=1, solver="OSQP").fit(X, y)  # no SDP support
+
+
+def test_unverified_certificate_raises_or_warns(spiral_demos, monkeypatch):
+    import plyds_sklearn._certified_fit as core
+
+    def tampered(structure, Q, coef, gram, *, eps):
+        # hand the real verifier the reversed, unstable field
+        return core_verify(structure, Q, -coef, gram, eps=eps)
+
+    core_verify = core.verify_certificate
+    monkeypatch.setattr(core, "verify_certificate", tampered)
+    X, y, _ = spiral_demos
+    with pytest.raises(CertificateError, match="smallest eigenvalue of G"):
+        PolynomialDSRegressor(alpha=1).fit(X, y)
+    with pytest.warns(UserWarning, match="could not certify"):
+        model = PolynomialDSRegressor(alpha=1, on_uncertified="warn").fit(X, y)
+    assert not model.certificate_.verified
+
+
+@pytest.mark.parametrize(
+    "X, y, match",
+    [
+        (np.full((10, 2), np.nan), np.ones((10, 2)), "NaN"),
+        (np.ones((10, 2)), np.full((10, 2), np.inf), "infinity"),
+        (np.ones((10, 2)), np.ones((10, 3)), "same shape as X"),
+        (np.ones((10, 2)), np.ones(10), "same shape as X"),
+        (np.ones((1, 2)), np.ones((1, 2)), "minimum of 2"),
+        (np.random.default_rng(0).normal(size=(10, 2)), np.zeros((10, 2)), "zero everywhere"),
+        (np.zeros((10, 2)), np.ones((10, 2)), "at the attractor"),
+    ],
+)
+def test_bad_data(X, y, match):
+    with pytest.raises(ValueError, match=match):
+        PolynomialDSRegressor(alpha=1).fit(X, y)
+
+
+@pytest.mark.parametrize(
+    "params, match",
+    [
+        ({"alpha": 0}, "'alpha' parameter"),
+        ({"alpha": 1.5}, "'alpha' parameter"),
+        ({"beta": 0}, "'beta' parameter"),
+        ({"lyapunov": "cubic"}, "'lyapunov' parameter"),
+        ({"eps": 0.0}, "'eps' parameter"),
+        ({"lambda1": -1.0}, "'lambda1' parameter"),
+        ({"on_uncertified": "ignore"}, "'on_uncertified' parameter"),
+        ({"eps": 0.6}, "eps=0.6 is too large"),
+        ({"attractor": [0.0, 0.0, 0.0]}, "attractor must be a finite point with 2"),
+        ({"attractor": [np.nan, 0.0]}, "attractor must be a finite point"),
+    ],
+)
+def test_bad_parameters(spiral_demos, params, match):
+    X, y, _ = spiral_demos
+    with pytest.raises(ValueError, match=match):
+        PolynomialDSRegressor(**{"alpha": 1, **params}).fit(X, y)
+
+
+def test_bad_sample_weight_and_rollout_arguments(spiral_demos):
+    X, y, _ = spiral_demos
+    model = PolynomialDSRegressor(alpha=1)
+    with pytest.raises(ValueError, match="sample_weight must have shape"):
+        model.fit(X, y, sample_weight=np.ones(3))
+    with pytest.raises(ValueError, match="non-negative"):
+        model.fit(X, y, sample_weight=-np.ones(len(X)))
+    with pytest.raises(ValueError, match="zero everywhere"):
+        model.fit(X, y, sample_weight=np.zeros(len(X)))
+    model.fit(X, y)
+    with pytest.raises(ValueError, match="2 features"):
+        model.predict(np.ones((3, 3)))
+    with pytest.raises(ValueError, match="X0 has 3 coordinates"):
+        model.rollout(np.ones((2, 3)), dt=0.1, n_steps=3)
+    with pytest.raises(ValueError, match="dt must be a positive"):
+        model.rollout(X[:2], dt=0.0, n_steps=3)
+    with pytest.raises(ValueError, match="n_steps must be a positive integer"):
+        model.rollout(X[:2], dt=0.1, n_steps=2.5)
+    with pytest.raises(ValueError, match="NaN"):
+        model.rollout([[np.nan, 0.0]], dt=0.1, n_steps=3)
