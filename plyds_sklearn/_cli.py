@@ -46,7 +46,8 @@ def _build_parser():
     return parser
 
 
-def _run_fit(args, out=sys.stdout):
+def _run_fit(args, out=None):
+    out = sys.stdout if out is None else out
     from .datasets import lasa_motion_names, load_lasa
     from .exceptions import CertificateError
     from .metrics import paper_mse

@@ -1,0 +1,34 @@
+import pytest
+
+from plyds_sklearn._cli import main
+
+
+def test_demo_prints_figures_and_writes_png(tmp_path, capsys):
+    out = tmp_path / "demo.png"
+    assert main(["demo", "--quick", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    for expected in ("fit time", "train velocity MSE", "test velocity MSE",
+                     "certificate        VERIFIED"):
+        assert expected in text
+    assert out.stat().st_size > 10_000
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_fit_any_motion_without_plot(capsys):
+    assert main(["fit", "--motion", "GShape", "--alpha", "2", "--no-plot"]) == 0
+    assert "motion GShape" in capsys.readouterr().out
+
+
+def test_unknown_motion_is_a_usage_error(capsys):
+    assert main(["fit", "--motion", "Circle", "--no-plot"]) == 2
+    assert "valid names are" in capsys.readouterr().err
+
+
+def test_bad_n_train(capsys):
+    assert main(["fit", "--n-train", "7", "--no-plot"]) == 2
+    assert "--n-train" in capsys.readouterr().err
+
+
+def test_no_command_shows_usage():
+    with pytest.raises(SystemExit):
+        main([])
