@@ -1,0 +1,38 @@
+"""
+Quickstart: a certified policy for one LASA motion
+==================================================
+
+Fit :class:`~plyds_sklearn.PolynomialDSRegressor` to four demonstrations of
+the LASA "Sine" motion, check its stability certificate, measure the velocity
+error on the three held-out demonstrations, and plot the learned field with
+rollouts from every demonstration's start and level sets of the learned
+Lyapunov function.
+"""
+
+import matplotlib.pyplot as plt
+
+from plyds_sklearn import PolynomialDSRegressor
+from plyds_sklearn.datasets import load_lasa
+from plyds_sklearn.metrics import paper_mse
+from plyds_sklearn.plotting import plot_field
+
+motion = load_lasa("Sine")
+train = motion.groups < 4
+
+model = PolynomialDSRegressor(alpha=3, beta=1)
+model.fit(motion.data[train], motion.target[train])
+print(model.certificate_.message)
+
+test_mse = paper_mse(motion.target[~train], model.predict(motion.data[~train]))
+print(f"held-out velocity MSE: {test_mse:.2f} (mm/s)^2")
+
+# %%
+# The learned field, its rollouts and the Lyapunov level sets. Rollouts cap
+# the speed at twice the fastest demonstration, which only rescales time.
+ax = plot_field(model, [demo.pos for demo in motion.demos],
+                title="Sine: certified polynomial field (degree 6)")
+plt.show()
+
+# %%
+# The field and the Lyapunov function as formulas in normalised coordinates.
+print(model.equations(precision=3))
