@@ -4,23 +4,31 @@ The estimators fit a velocity field ``xdot = f(x)`` to demonstrated positions
 and velocities and follow scikit-learn's API (``fit`` / ``predict`` /
 ``score``, ``get_params`` / ``set_params``, pipelines and model selection).
 :class:`PolynomialDSRegressor` proves inside ``fit`` that every trajectory
-converges to the attractor.
+converges to the attractor; the baselines :class:`SEDSRegressor` and
+:class:`LPVDSRegressor` are stable by their own quadratic certificates, and
+:class:`BCRegressor` (behavioural cloning) has no stability guarantee.
 
 Loaders live in :mod:`plyds_sklearn.datasets` and plots in
 :mod:`plyds_sklearn.plotting`; neither is imported here, so ``import
 plyds_sklearn`` stays fast and quiet.
 """
 
+from ._mixture import QuadraticCertificate
 from ._polynomial_ds import PolynomialDSRegressor, PolynomialLyapunov
 from ._sos import Certificate
+from .baselines import BCRegressor, LPVDSRegressor, SEDSRegressor
 from .exceptions import CertificateError
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "BCRegressor",
     "Certificate",
     "CertificateError",
+    "LPVDSRegressor",
     "PolynomialDSRegressor",
     "PolynomialLyapunov",
+    "QuadraticCertificate",
+    "SEDSRegressor",
     "__version__",
 ]

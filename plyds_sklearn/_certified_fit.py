@@ -35,7 +35,7 @@ from ._polynomial import evaluate_monomials, monomial_exponents
 from .exceptions import CertificateError
 from ._sos import decrease_structure, gram_margins, verify_certificate
 
-__all__ = ["CertifiedField", "fit_certified_field", "field_program"]
+__all__ = ["CertifiedField", "field_program", "fit_certified_field", "regression_factor"]
 
 # beyond this condition number of the scaled factor, do not invert it
 _MAX_CONDITION = 1e8
@@ -73,7 +73,7 @@ class CertifiedField:
     history: list = field(default_factory=list)
 
 
-def _regression_factor(features, targets, weights):
+def regression_factor(features, targets, weights):
     """Small factor of the weighted least-squares loss, and a preconditioner.
 
     Returns ``(R, B, transform)`` with ``1/2 sum_s w_s |features_s C - targets_s|^2
@@ -203,7 +203,7 @@ class _Fitter:
         self.features = evaluate_monomials(Z, structure.field_exponents)
         # solve for f / speed_scale so that eps and the penalties are relative
         self.speed_scale = float(np.sqrt(weights @ np.sum(Zdot**2, axis=1)))
-        self.R, self.B, self.transform = _regression_factor(
+        self.R, self.B, self.transform = regression_factor(
             self.features, Zdot / self.speed_scale, weights
         )
         self.history = []

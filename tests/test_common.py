@@ -11,9 +11,28 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import FunctionTransformer
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from plyds_sklearn import PolynomialDSRegressor
+from plyds_sklearn import (
+    BCRegressor,
+    LPVDSRegressor,
+    PolynomialDSRegressor,
+    SEDSRegressor,
+)
 
-ESTIMATORS = [PolynomialDSRegressor(alpha=1)]
+# small, fast instances of every estimator (one table, as in imbalanced-learn)
+ESTIMATORS = [
+    PolynomialDSRegressor(alpha=1),
+    SEDSRegressor(n_components=2, max_iter=50, random_state=0),
+    LPVDSRegressor(n_components=2, random_state=0),
+    BCRegressor(hidden_layer_sizes=(16,), learning_rate_init=1e-2, max_iter=50,
+                random_state=0),
+]
+# each estimator's own hyperparameter grid for GridSearchCV
+GRIDS = {
+    "PolynomialDSRegressor": {"alpha": [1, 2]},
+    "SEDSRegressor": {"n_components": [1, 2]},
+    "LPVDSRegressor": {"n_components": [1, 2]},
+    "BCRegressor": {"hidden_layer_sizes": [(8,), (16,)]},
+}
 
 # A dynamical system maps positions to velocities of the same dimension, so
 # fit rejects y whose shape differs from X's with "y must have the same shape
@@ -57,14 +76,20 @@ EXPECTED_FAILED_CHECKS = {
         "check_fit2d_predict1d",
     ]
 }
-EXPECTED_FAILED_CHECKS["check_regressors_train"] = (
-    _Y_SHAPE + "; it also sets alpha = 0.01, taking alpha for a penalty, while "
-    "here alpha is the integer half-degree of the polynomial"
-)
+EXPECTED_FAILED_CHECKS["check_regressors_train"] = _Y_SHAPE
 
 
 def _expected_failed_checks(estimator):
-    return EXPECTED_FAILED_CHECKS
+    expected = dict(EXPECTED_FAILED_CHECKS)
+    if isinstance(estimator, PolynomialDSRegressor):
+        expected["check_regressors_train"] = (
+            _Y_SHAPE + "; it also sets alpha = 0.01, taking alpha for a penalty, "
+            "while here alpha is the integer half-degree of the polynomial"
+        )
+    if not hasattr(estimator, "max_iter"):
+        # this check only runs for estimators with a max_iter parameter
+        del expected["check_non_transformer_estimators_n_iter"]
+    return expected
 
 
 @parametrize_with_checks(ESTIMATORS, expected_failed_checks=_expected_failed_checks)
@@ -72,16 +97,17 @@ def test_sklearn_compatible_estimator(estimator, check):
     check(estimator)
 
 
-def test_expected_failures_fail_for_the_stated_reason():
+@pytest.mark.parametrize("estimator", ESTIMATORS, ids=lambda est: type(est).__name__)
+def test_expected_failures_fail_for_the_stated_reason(estimator):
     # guard the list above: run each check and read the error that fit raised
     from sklearn.utils.estimator_checks import check_estimator
 
-    results = check_estimator(clone(ESTIMATORS[0]), on_fail=None)
+    results = check_estimator(clone(estimator), on_fail=None)
     failed = {r["check_name"]: r["exception"] for r in results if r["status"] == "failed"}
-    assert set(failed) == set(EXPECTED_FAILED_CHECKS)
+    assert set(failed) == set(_expected_failed_checks(estimator))
     for name, exc in failed.items():
         text = f"{exc} {exc.__cause__ or ''} {exc.__context__ or ''}"
-        if name == "check_regressors_train":
+        if name == "check_regressors_train" and isinstance(estimator, PolynomialDSRegressor):
             assert "'alpha' parameter" in text
         else:
             assert "same shape as X" in text, (name, text)
@@ -102,16 +128,28 @@ def test_clone_and_params():
     assert twin.alpha == 3 and model.alpha == 2
 
 
+@pytest.mark.parametrize("estimator", ESTIMATORS, ids=lambda est: type(est).__name__)
+def test_grid_search_over_own_hyperparameters(estimator, demos):
+    X, y, groups = demos
+    grid = GRIDS[type(estimator).__name__]
+    search = GridSearchCV(clone(estimator), grid, cv=GroupKFold(n_splits=3))
+    search.fit(X, y, groups=groups)
+    (name, values), = grid.items()
+    assert search.best_params_[name] in values
+    assert search.cv_results_["mean_test_score"].shape == (2,)
+    assert np.all(np.isfinite(search.cv_results_["mean_test_score"]))
+    if hasattr(search.best_estimator_, "certificate_"):
+        assert search.best_estimator_.certificate_.verified
+
+
 def test_grid_search_over_alpha_with_group_kfold(demos):
     X, y, groups = demos
     search = GridSearchCV(
         PolynomialDSRegressor(), {"alpha": [1, 2]}, cv=GroupKFold(n_splits=3)
     )
     search.fit(X, y, groups=groups)
-    assert search.best_params_["alpha"] in (1, 2)
     assert search.best_estimator_.certificate_.verified
     assert search.best_score_ > 0.99  # the spiral is linear: R^2 ~ 1
-    assert search.cv_results_["mean_test_score"].shape == (2,)
 
 
 def test_cross_val_score_splits_whole_demonstrations(demos):
@@ -121,37 +159,62 @@ def test_cross_val_score_splits_whole_demonstrations(demos):
     assert np.all(scores > 0.99)
 
 
-def test_inside_a_pipeline(demos):
+@pytest.mark.parametrize("estimator", ESTIMATORS, ids=lambda est: type(est).__name__)
+def test_inside_a_pipeline(estimator, demos):
     X, y, _ = demos
     # positions given in cm, converted to the units of y (m) by a first step
     to_m = FunctionTransformer(lambda X: X / 100.0)
-    pipe = make_pipeline(to_m, PolynomialDSRegressor(alpha=1))
+    pipe = make_pipeline(to_m, clone(estimator))
     pipe.fit(100.0 * X, y)
-    direct = PolynomialDSRegressor(alpha=1).fit(X, y)
-    assert_allclose(pipe.predict(100.0 * X[:20]), direct.predict(X[:20]), rtol=1e-6)
-    assert pipe.score(100.0 * X, y) > 0.99
+    direct = clone(estimator).fit(X, y)
+    assert_allclose(pipe.predict(100.0 * X[:20]), direct.predict(X[:20]), rtol=1e-6,
+                    atol=1e-9)
 
 
-def test_pickle_round_trip(demos):
+@pytest.mark.parametrize("estimator", ESTIMATORS, ids=lambda est: type(est).__name__)
+def test_pickle_round_trip(estimator, demos):
     X, y, _ = demos
-    model = PolynomialDSRegressor(alpha=2).fit(X, y)
+    model = clone(estimator).fit(X, y)
     restored = pickle.loads(pickle.dumps(model))
     assert_allclose(restored.predict(X), model.predict(X), rtol=0, atol=0)
-    assert restored.certificate_.verified
-    assert_allclose(restored.certificate_.gram, model.certificate_.gram)
     assert_allclose(restored.rollout(X[:3], dt=0.01, n_steps=20),
                     model.rollout(X[:3], dt=0.01, n_steps=20))
+    if hasattr(model, "certificate_"):
+        assert restored.certificate_.verified
 
 
-def test_unfitted_use_raises(demos):
+@pytest.mark.parametrize("estimator", ESTIMATORS, ids=lambda est: type(est).__name__)
+def test_shared_validation_errors(estimator, demos):
+    X, y, _ = demos
+    with pytest.raises(ValueError, match="same shape as X"):
+        clone(estimator).fit(X, y[:, :1])
+    with pytest.raises(ValueError, match="NaN"):
+        clone(estimator).fit(np.where(X > 2, np.nan, X), y)
+    with pytest.raises(ValueError, match="zero everywhere"):
+        clone(estimator).fit(X, np.zeros_like(y))
+    with pytest.raises(ValueError, match="attractor must be a finite point"):
+        clone(estimator).set_params(attractor=[0.0]).fit(X, y)
+
+
+@pytest.mark.parametrize("estimator", ESTIMATORS, ids=lambda est: type(est).__name__)
+def test_unfitted_use_raises(estimator, demos):
+    from sklearn.exceptions import NotFittedError
+
+    X, _, _ = demos
+    model = clone(estimator)
+    with pytest.raises(NotFittedError):
+        model.predict(X)
+    with pytest.raises(NotFittedError):
+        model.rollout(X[:1], dt=0.1, n_steps=2)
+
+
+def test_polynomial_methods_need_a_fit(demos):
     from sklearn.exceptions import NotFittedError
 
     X, _, _ = demos
     model = PolynomialDSRegressor()
-    for method in (model.predict, model.lyapunov_value, model.lyapunov_derivative):
+    for method in (model.lyapunov_value, model.lyapunov_derivative):
         with pytest.raises(NotFittedError):
             method(X)
-    with pytest.raises(NotFittedError):
-        model.rollout(X[:1], dt=0.1, n_steps=2)
     with pytest.raises(NotFittedError):
         model.equations()

@@ -1,0 +1,159 @@
+"""Gaussian mixtures of linear systems and their quadratic certificates.
+
+SEDS and LPV-DS both predict, in normalised coordinates (attractor at 0),
+
+    f(z) = sum_k h_k(z) A_k z,   h_k(z) = pi_k N(z; mu_k, S_k) / sum_j pi_j N(z; mu_j, S_j),
+
+which converges to 0 whenever ``V(z) = z^T P z`` with ``P > 0`` and
+``P A_k + A_k^T P < 0`` for every ``k``: then
+``Vdot = sum_k h_k z^T (P A_k + A_k^T P) z <= max_k lambda_max(...) |z|^2``.
+SEDS uses ``P = I``; LPV-DS learns ``P``.
+
+Covariances are handled through lower Cholesky factors ``S = L L^T``.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import logsumexp
+
+__all__ = [
+    "QuadraticCertificate",
+    "gaussian_log_density",
+    "gaussian_log_density_gradients",
+    "mixture_weights",
+    "mixture_linear_velocity",
+    "verify_quadratic_certificate",
+]
+
+_LOG_2PI = np.log(2 * np.pi)
+
+
+def gaussian_log_density(D, chol):
+    """``log N(d; 0, L_k L_k^T)`` for a batch of components.
+
+    Parameters
+    ----------
+    D : ndarray of shape (n_components, n_points, n_dims)
+        Deviations from each component's mean.
+    chol : ndarray of shape (n_components, n_dims, n_dims)
+        Lower Cholesky factors ``L_k`` of the covariances.
+
+    Returns
+    -------
+    log_density : ndarray of shape (n_points, n_components)
+    """
+    inverse = np.linalg.inv(chol)
+    Y = D @ np.transpose(inverse, (0, 2, 1))
+    log_det = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
+    return (-0.5 * (np.sum(Y**2, axis=2) + log_det[:, None] + D.shape[2] * _LOG_2PI)).T
+
+
+def gaussian_log_density_gradients(D, chol, weights):
+    """Gradients of ``sum_s weights[s, k] log N(d_ks; 0, L_k L_k^T)``, per component.
+
+    Parameters
+    ----------
+    D : ndarray of shape (n_components, n_points, n_dims)
+    chol : ndarray of shape (n_components, n_dims, n_dims)
+    weights : ndarray of shape (n_points, n_components)
+
+    Returns
+    -------
+    grad_deviation : ndarray of shape (n_components, n_points, n_dims)
+        ``-weights[s, k] S_k^-1 d_ks`` (minus the gradient wrt the means).
+    grad_chol : ndarray of shape (n_components, n_dims, n_dims)
+        Gradients wrt the lower factors ``L_k`` (lower triangles).
+    """
+    inverse = np.linalg.inv(chol)
+    precision = np.transpose(inverse, (0, 2, 1)) @ inverse
+    precision_D = D @ precision
+    weighted = precision_D * weights.T[:, :, None]
+    grad_cov = 0.5 * np.transpose(weighted, (0, 2, 1)) @ precision_D
+    grad_cov -= 0.5 * weights.sum(axis=0)[:, None, None] * precision
+    return -weighted, np.tril(2.0 * grad_cov @ chol)
+
+
+def mixture_weights(Z, priors, means, chols):
+    """Activations ``h_k(z)`` of the mixture at every point, shape (n_points, K)."""
+    log_joint = np.log(priors) + gaussian_log_density(Z[None] - means[:, None], chols)
+    return np.exp(log_joint - logsumexp(log_joint, axis=1, keepdims=True))
+
+
+def mixture_linear_velocity(Z, priors, means, chols, A):
+    """``f(z) = sum_k h_k(z) A_k z`` at every row of ``Z``."""
+    h = mixture_weights(Z, priors, means, chols)
+    return np.sum(h.T[:, :, None] * (Z @ np.transpose(A, (0, 2, 1))), axis=0)
+
+
+@dataclass(frozen=True)
+class QuadraticCertificate:
+    """A checked proof that ``V(z) = z^T P z`` decreases along a mixture of linear systems.
+
+    Attributes
+    ----------
+    verified : bool
+        True when ``P`` is positive definite and every ``P A_k + A_k^T P`` is
+        negative definite (all checked in numpy after the fit).
+    lyapunov_matrix : ndarray of shape (n_dims, n_dims)
+        ``P`` (normalised coordinates).
+    lyapunov_min_eigenvalue : float
+        Smallest eigenvalue of ``P``.
+    max_eigenvalues : ndarray of shape (n_components,)
+        Largest eigenvalue of ``P A_k + A_k^T P`` for each component.
+    decrease_rate : float
+        ``-max(max_eigenvalues)``: ``Vdot(z) <= -decrease_rate |z|^2``.
+    message : str
+    """
+
+    verified: bool
+    lyapunov_matrix: np.ndarray
+    lyapunov_min_eigenvalue: float
+    max_eigenvalues: np.ndarray
+    decrease_rate: float
+    message: str
+
+
+def verify_quadratic_certificate(P, A):
+    """Check ``P > 0`` and ``P A_k + A_k^T P < 0`` for all ``k`` in numpy.
+
+    Parameters
+    ----------
+    P : ndarray of shape (n_dims, n_dims)
+    A : ndarray of shape (n_components, n_dims, n_dims)
+
+    Returns
+    -------
+    certificate : QuadraticCertificate
+    """
+    P = np.asarray(P, dtype=float)
+    A = np.asarray(A, dtype=float)
+    p_min = float(np.linalg.eigvalsh(P)[0])
+    sym = P @ A + np.transpose(A, (0, 2, 1)) @ P
+    max_eigs = np.array([np.linalg.eigvalsh(M)[-1] for M in sym])
+    floor = 1e-12 * max(1.0, float(np.abs(sym).max(initial=0.0)))
+    failures = []
+    if p_min <= 1e-12 * max(1.0, float(np.abs(P).max())):
+        failures.append(f"smallest eigenvalue of P is {p_min:.3g}")
+    bad = np.flatnonzero(max_eigs >= -floor)
+    if bad.size:
+        failures.append(
+            f"P A_k + A_k^T P is not negative definite for components {bad.tolist()} "
+            f"(largest eigenvalue {max_eigs.max():.3g})"
+        )
+    rate = float(-max_eigs.max()) if max_eigs.size else 0.0
+    if failures:
+        message = "not verified: " + "; ".join(failures)
+    else:
+        message = (
+            f"V = z^T P z >= {p_min:.3g}*|z|^2 and Vdot <= -{rate:.3g}*|z|^2 "
+            f"({len(A)} linear systems)"
+        )
+    return QuadraticCertificate(
+        verified=not failures,
+        lyapunov_matrix=P,
+        lyapunov_min_eigenvalue=p_min,
+        max_eigenvalues=max_eigs,
+        decrease_rate=rate,
+        message=message,
+    )
