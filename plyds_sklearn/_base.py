@@ -13,10 +13,15 @@ from sklearn.utils import check_array
 from ._rollout import rk4_rollout
 from .utils._sklearn import check_is_fitted, validate_data
 
-__all__ = ["DynamicalSystemMixin"]
+__all__ = ["DynamicalSystemMixin", "rms_speed"]
 
 # rollouts cap the speed at this multiple of the fastest demonstrated speed
 _ROLLOUT_SPEED_FACTOR = 2.0
+
+
+def rms_speed(velocities, weights):
+    """Weighted root-mean-square speed: the estimators' velocity unit."""
+    return float(np.sqrt(weights @ np.sum(velocities**2, axis=1)))
 
 
 class DynamicalSystemMixin:

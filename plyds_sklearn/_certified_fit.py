@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import linalg, sparse
 
+from ._base import rms_speed
 from ._conic import ProgramBuilder, solve_conic, triangle_indices, triangle_to_matrix
 from ._lyapunov import (
     lyapunov_data_program,
@@ -202,7 +203,7 @@ class _Fitter:
         self.solver, self.solver_options = solver, solver_options
         self.features = evaluate_monomials(Z, structure.field_exponents)
         # solve for f / speed_scale so that eps and the penalties are relative
-        self.speed_scale = float(np.sqrt(weights @ np.sum(Zdot**2, axis=1)))
+        self.speed_scale = rms_speed(Zdot, weights)
         self.R, self.B, self.transform = regression_factor(
             self.features, Zdot / self.speed_scale, weights
         )

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import logsumexp
+from sklearn.mixture import GaussianMixture
 
 __all__ = [
     "QuadraticCertificate",
@@ -23,10 +24,35 @@ __all__ = [
     "gaussian_log_density_gradients",
     "mixture_weights",
     "mixture_linear_velocity",
+    "resolve_n_components",
+    "select_n_components",
     "verify_quadratic_certificate",
 ]
 
 _LOG_2PI = np.log(2 * np.pi)
+
+
+def select_n_components(data, max_components, *, random_state=None):
+    """Number of Gaussian components with the lowest BIC (1..max_components)."""
+    max_components = int(min(max_components, max(1, data.shape[0] // 10)))
+    bics = [
+        GaussianMixture(k, covariance_type="full", random_state=random_state, reg_covar=1e-6)
+        .fit(data)
+        .bic(data)
+        for k in range(1, max_components + 1)
+    ]
+    return int(np.argmin(bics)) + 1
+
+
+def resolve_n_components(n_components, data, max_components, *, random_state=None):
+    """``n_components`` itself, or by BIC when it is ``"auto"``; checked against the data."""
+    if n_components == "auto":
+        return select_n_components(data, max_components, random_state=random_state)
+    if n_components > data.shape[0]:
+        raise ValueError(
+            f"n_components={n_components} exceeds the number of samples ({data.shape[0]})."
+        )
+    return n_components
 
 
 def gaussian_log_density(D, chol):

@@ -6,7 +6,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.neural_network import MLPRegressor
 
-from .._base import DynamicalSystemMixin
+from .._base import DynamicalSystemMixin, rms_speed
 from ..utils._sklearn import Interval, _fit_context
 
 __all__ = ["BCRegressor"]
@@ -97,7 +97,7 @@ class BCRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         self : BCRegressor
         """
         Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
-        self.velocity_scale_ = float(np.sqrt(weights @ np.sum(Zdot**2, axis=1)))
+        self.velocity_scale_ = rms_speed(Zdot, weights)
         self.mlp_ = MLPRegressor(
             hidden_layer_sizes=tuple(self.hidden_layer_sizes),
             activation="relu",

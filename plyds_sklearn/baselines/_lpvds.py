@@ -8,18 +8,18 @@ from scipy import sparse
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.mixture import GaussianMixture
 
-from .._base import DynamicalSystemMixin
+from .._base import DynamicalSystemMixin, rms_speed
 from .._certified_fit import regression_factor
 from .._conic import ProgramBuilder, solve_conic, triangle_indices, triangle_to_matrix
 from .._lyapunov import lyapunov_data_program
 from .._mixture import (
     mixture_linear_velocity,
     mixture_weights,
+    resolve_n_components,
     verify_quadratic_certificate,
 )
 from ..exceptions import CertificateError
 from ..utils._sklearn import Interval, StrOptions, _fit_context
-from ._seds import select_n_components
 
 __all__ = ["LPVDSRegressor", "fit_lpvds"]
 
@@ -214,17 +214,10 @@ class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
                 f"eps={self.eps} is too large for {n_dims} dimensions (P has trace 1 "
                 f"and P >= eps I): use eps < {1 / n_dims:.3g}."
             )
-        speed_scale = float(np.sqrt(weights @ np.sum(Zdot**2, axis=1)))
-        if self.n_components == "auto":
-            n_components = select_n_components(Z, self.max_components,
-                                               random_state=self.random_state)
-        else:
-            n_components = self.n_components
-        if n_components > Z.shape[0]:
-            raise ValueError(
-                f"n_components={n_components} exceeds the number of samples "
-                f"({Z.shape[0]})."
-            )
+        speed_scale = rms_speed(Zdot, weights)
+        n_components = resolve_n_components(
+            self.n_components, Z, self.max_components, random_state=self.random_state
+        )
         gmm = GaussianMixture(n_components, covariance_type="full", reg_covar=1e-6,
                               random_state=self.random_state).fit(Z)
         activations = mixture_weights(

@@ -9,29 +9,18 @@ from scipy.special import logsumexp, softmax
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.mixture import GaussianMixture
 
-from .._base import DynamicalSystemMixin
+from .._base import DynamicalSystemMixin, rms_speed
 from .._mixture import (
     gaussian_log_density,
     gaussian_log_density_gradients,
     mixture_linear_velocity,
+    resolve_n_components,
     verify_quadratic_certificate,
 )
 from ..exceptions import CertificateError
 from ..utils._sklearn import Interval, StrOptions, _fit_context
 
-__all__ = ["SEDSRegressor", "fit_seds", "select_n_components"]
-
-
-def select_n_components(data, max_components, *, random_state=None):
-    """Number of Gaussian components with the lowest BIC (1..max_components)."""
-    max_components = int(min(max_components, max(1, data.shape[0] // 10)))
-    bics = [
-        GaussianMixture(k, covariance_type="full", random_state=random_state, reg_covar=1e-6)
-        .fit(data)
-        .bic(data)
-        for k in range(1, max_components + 1)
-    ]
-    return int(np.argmin(bics)) + 1
+__all__ = ["SEDSRegressor", "fit_seds"]
 
 
 class _Parameters:
@@ -337,19 +326,12 @@ class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             construction).
         """
         Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
-        speed_scale = float(np.sqrt(weights @ np.sum(Zdot**2, axis=1)))
+        speed_scale = rms_speed(Zdot, weights)
         scaled = Zdot / speed_scale
-        if self.n_components == "auto":
-            n_components = select_n_components(
-                np.hstack([Z, scaled]), self.max_components, random_state=self.random_state
-            )
-        else:
-            n_components = self.n_components
-        if n_components > Z.shape[0]:
-            raise ValueError(
-                f"n_components={n_components} exceeds the number of samples "
-                f"({Z.shape[0]})."
-            )
+        n_components = resolve_n_components(
+            self.n_components, np.hstack([Z, scaled]), self.max_components,
+            random_state=self.random_state,
+        )
         result = fit_seds(Z, scaled, weights, n_components=n_components,
                           objective=self.objective, eps=self.eps, max_iter=self.max_iter,
                           tol=self.tol, random_state=self.random_state)

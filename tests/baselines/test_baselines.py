@@ -6,7 +6,8 @@ from numpy.testing import assert_allclose
 from scipy.optimize import approx_fprime
 
 from plyds_sklearn import BCRegressor, LPVDSRegressor, PolynomialDSRegressor, SEDSRegressor
-from plyds_sklearn.baselines._seds import _objective, _Parameters, select_n_components
+from plyds_sklearn._mixture import select_n_components
+from plyds_sklearn.baselines._seds import _objective, _Parameters
 from plyds_sklearn.metrics import paper_mse
 
 MOTIONS = ["Sine", "CShape", "GShape"]
