@@ -2,8 +2,24 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from sklearn.metrics import mean_squared_error
+from sklearn.model_selection import GroupKFold, cross_validate
 
-from plyds_sklearn.metrics import paper_mse
+from plyds_sklearn import PolynomialDSRegressor
+from plyds_sklearn.metrics import (
+    dtw_distance,
+    final_point_error,
+    make_rollout_scorer,
+    paper_mse,
+    paper_mse_scorer,
+    reproduction_errors,
+    split_demonstrations,
+    stability_rate,
+    swept_error_area,
+    velocity_cosine_error,
+    velocity_cosine_scorer,
+    velocity_rmse,
+    velocity_rmse_scorer,
+)
 
 
 @pytest.mark.parametrize("n_dims", [1, 2, 3])
@@ -13,6 +29,93 @@ def test_paper_mse_is_half_dims_times_sklearn_mse(n_dims):
     assert_allclose(paper_mse(y, yhat), n_dims / 2 * mean_squared_error(y, yhat))
 
 
-def test_paper_mse_shape_mismatch():
+def test_velocity_rmse_and_cosine_by_hand():
+    y = np.array([[3.0, 4.0], [1.0, 0.0], [0.0, 0.0]])
+    yhat = np.array([[3.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    per_point = [np.sqrt(16 / 2), np.sqrt(2 / 2), np.sqrt(2 / 2)]
+    assert_allclose(velocity_rmse(y, yhat), np.mean(per_point))
+    # the zero velocity has no direction and is left out
+    assert_allclose(velocity_cosine_error(y, yhat), np.mean([1 - 3 / 5, 1.0]))
+    assert velocity_cosine_error(y, 2.0 * y) == pytest.approx(0.0)
+    assert velocity_cosine_error(y[:2], -y[:2]) == pytest.approx(2.0)
+
+
+def test_metric_errors():
     with pytest.raises(ValueError, match="same shape"):
         paper_mse(np.zeros((3, 2)), np.zeros((3, 1)))
+    with pytest.raises(ValueError, match="zero velocity"):
+        velocity_cosine_error(np.zeros((3, 2)), np.ones((3, 2)))
+    with pytest.raises(ValueError, match="time-aligned"):
+        swept_error_area(np.zeros((3, 2)), np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="metric must be"):
+        make_rollout_scorer("frechet", dt=0.1)
+
+
+def test_swept_error_area_of_parallel_segments():
+    t = np.linspace(0, 1, 11)
+    reference = np.column_stack([t, np.zeros_like(t)])
+    shifted = reference + [0.0, 0.5]
+    assert swept_error_area(shifted, reference) == pytest.approx(0.5)
+    assert swept_error_area(reference, reference) == 0.0
+    # any dimension: the same strip lifted into 3-D
+    lift = np.column_stack([reference, np.zeros_like(t)])
+    assert swept_error_area(lift + [0, 0.5, 0], lift) == pytest.approx(0.5)
+
+
+def test_dtw_is_zero_for_identical_curves_and_ignores_timing():
+    t = np.linspace(0, 1, 500)
+    curve = np.column_stack([np.cos(3 * t), np.sin(3 * t)])
+    assert dtw_distance(curve, curve) == pytest.approx(0.0)
+    slower = np.column_stack([np.cos(3 * t**2), np.sin(3 * t**2)])  # same path
+    assert dtw_distance(slower, curve) < 0.1 * dtw_distance(curve + 0.5, curve)
+
+
+def test_split_and_final_error(spiral_demos):
+    X, _, groups = spiral_demos
+    parts = split_demonstrations(X)
+    assert len(parts) == len(np.unique(groups))
+    for idx, g in zip(parts, np.unique(groups)):
+        assert np.all(groups[idx] == g)
+    paths = np.zeros((2, 5, 2))
+    paths[1, -1] = [3.0, 4.0]
+    assert_allclose(final_point_error(paths, [0.0, 0.0]), [0.0, 5.0])
+
+
+def test_reproduction_errors_and_stability_rate(spiral_demos):
+    X, y, groups = spiral_demos
+    model = PolynomialDSRegressor(alpha=1).fit(X, y)
+    demos = [X[groups == g] for g in np.unique(groups)]
+    errors = reproduction_errors(model, demos, dt=0.02)
+    # a linear system learned from its own trajectories reproduces them
+    assert np.all(errors["sea"] < 1e-3) and np.all(errors["dtw"] < 1e-2)
+    # the demonstrations stop short of the target; so do the reproductions
+    own_final = [np.linalg.norm(d[-1]) for d in demos]
+    assert_allclose(errors["final_error"], own_final, rtol=1e-2)
+    assert stability_rate(model, X, factor=5.0, n_starts=100, random_state=0) == 1.0
+
+
+def test_stability_rate_detects_an_unstable_field(spiral_demos):
+    X, y, _ = spiral_demos
+
+    class Unstable(PolynomialDSRegressor):
+        def _normalised_velocity(self, Z):
+            return Z  # xdot = x: every start leaves the attractor
+
+    model = Unstable(alpha=1).fit(X, y)
+    assert stability_rate(model, X, n_starts=50, random_state=0) == 0.0
+
+
+def test_scorers_work_in_cross_validate(spiral_demos):
+    X, y, groups = spiral_demos
+    scoring = {
+        "mse": paper_mse_scorer,
+        "rmse": velocity_rmse_scorer,
+        "e_dot": velocity_cosine_scorer,
+        "dtw": make_rollout_scorer("dtw", dt=0.02),
+        "sea": make_rollout_scorer("sea", dt=0.02),
+    }
+    result = cross_validate(PolynomialDSRegressor(alpha=1), X, y, groups=groups,
+                            cv=GroupKFold(n_splits=3), scoring=scoring)
+    for key in scoring:
+        scores = result[f"test_{key}"]
+        assert np.all(scores <= 0) and np.all(scores > -0.05), key

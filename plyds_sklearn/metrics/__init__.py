@@ -1,5 +1,42 @@
-"""Metrics of motion-policy evaluation (DESIGN, section 4)."""
+"""Metrics of motion-policy evaluation (DESIGN, section 4).
 
-from ._scores import paper_mse
+Velocity errors with scorers for ``scoring=`` (:func:`paper_mse`,
+:func:`velocity_rmse`, :func:`velocity_cosine_error`), rollout errors against
+demonstrations (:func:`dtw_distance`, :func:`swept_error_area`,
+:func:`final_point_error`, :func:`reproduction_errors`,
+:func:`make_rollout_scorer`) and :func:`stability_rate`.
+"""
 
-__all__ = ["paper_mse"]
+from ._scores import (
+    paper_mse,
+    paper_mse_scorer,
+    velocity_cosine_error,
+    velocity_cosine_scorer,
+    velocity_rmse,
+    velocity_rmse_scorer,
+)
+from ._trajectories import (
+    dtw_distance,
+    final_point_error,
+    make_rollout_scorer,
+    reproduction_errors,
+    split_demonstrations,
+    stability_rate,
+    swept_error_area,
+)
+
+__all__ = [
+    "dtw_distance",
+    "final_point_error",
+    "make_rollout_scorer",
+    "paper_mse",
+    "paper_mse_scorer",
+    "reproduction_errors",
+    "split_demonstrations",
+    "stability_rate",
+    "swept_error_area",
+    "velocity_cosine_error",
+    "velocity_cosine_scorer",
+    "velocity_rmse",
+    "velocity_rmse_scorer",
+]
