@@ -1,0 +1,407 @@
+"""LASA benchmarks: PLYDS against SEDS, LPV-DS and BC, with scikit-learn model selection.
+
+Run from the repository root::
+
+    python -m benchmarks.lasa EXPERIMENT [--methods ...] [--motions ...]
+        [--n-splits N] [--n-jobs J] [--backend loky|dask] [--scheduler ADDRESS]
+        [--select fixed|grid] [--quick] [--out results/]
+
+Experiments (DESIGN, section 4):
+
+- ``paper``: the paper's 8 motions, random train/test splits of whole
+  demonstrations (``GroupShuffleSplit``), velocity MSE ``1/(2N) sum |e|^2``
+  mean +- std and fit time;
+- ``ds-opt``: the 26 single-pattern motions, demonstrations 1-4 train and
+  5-7 test, raw units: velocity RMSE, e_dot, DTW and SEA of rollouts from the
+  held-out starts, stability rate, fit time;
+- ``one-demo``: sample efficiency, one demonstration for training
+  (``LeaveOneGroupOut`` reversed: train on one, test on the six others);
+- ``degree``: PLYDS with alpha in {2, 3, 4};
+- ``ablation``: unconstrained polynomial least squares against certified
+  PLYDS (stability rate, streamline plots);
+- ``lyapunov``: PLYDS with beta in {1, 2, 3};
+- ``noise``: uniform additive noise on the training positions;
+- ``size``: fit time against the number of training samples.
+
+Every experiment writes ``<out>/<experiment>.csv`` (one row per fit),
+``<out>/<experiment>.md`` (the summary table) and PNG figures. Jobs run with
+joblib (``--n-jobs``); ``--backend dask`` runs the same jobs on a
+``dask.distributed`` cluster (a ``LocalCluster``, or ``--scheduler``).
+"""
+
+import argparse
+import csv
+import sys
+import warnings
+from pathlib import Path
+from time import perf_counter
+
+import numpy as np
+from joblib import Parallel, delayed, parallel_config
+from sklearn.base import BaseEstimator, RegressorMixin, clone
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.linear_model import LinearRegression
+from sklearn.model_selection import GridSearchCV, GroupKFold, GroupShuffleSplit
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import PolynomialFeatures
+
+from plyds_sklearn import BCRegressor, LPVDSRegressor, PolynomialDSRegressor, SEDSRegressor
+from plyds_sklearn._base import DynamicalSystemMixin
+from plyds_sklearn.datasets import lasa_motion_names, load_lasa
+from plyds_sklearn.metrics import (
+    paper_mse,
+    reproduction_errors,
+    stability_rate,
+    velocity_cosine_error,
+    velocity_rmse,
+)
+
+PAPER_MOTIONS = ["GShape", "PShape", "Sine", "Worm", "Angle", "CShape", "NShape",
+                 "DoubleBendedLine"]
+EXPERIMENTS = ["paper", "ds-opt", "one-demo", "degree", "ablation", "lyapunov", "noise",
+               "size"]
+
+
+class PolynomialLeastSquares(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
+    """Unconstrained polynomial regression in the normalised coordinates (ablation).
+
+    The same monomials as PolynomialDSRegressor (degree ``1..2*alpha``, no
+    constant term) fitted by least squares, with no stability constraint.
+    """
+
+    def __init__(self, alpha=3, attractor=None):
+        self.alpha = alpha
+        self.attractor = attractor
+
+    def fit(self, X, y):
+        Z, Zdot, _ = self._validate_demonstrations(X, y)
+        self.model_ = make_pipeline(
+            PolynomialFeatures(2 * self.alpha, include_bias=False),
+            LinearRegression(fit_intercept=False),
+        ).fit(Z, Zdot)
+        return self
+
+    def _normalised_velocity(self, Z):
+        return self.model_.predict(Z)
+
+
+def make_methods(quick, select):
+    """The estimators to compare, optionally wrapped in a nested GridSearchCV."""
+    bc_size = (64, 64) if quick else (256, 256)
+    methods = {
+        "PLYDS": (PolynomialDSRegressor(alpha=3, beta=1), {"alpha": [2, 3]}),
+        "SEDS": (SEDSRegressor(max_iter=100 if quick else 500, random_state=0),
+                 {"n_components": [3, 5]}),
+        "LPV-DS": (LPVDSRegressor(random_state=0), {"n_components": [3, 5, 7]}),
+        "BC": (BCRegressor(hidden_layer_sizes=bc_size, max_iter=20 if quick else 200,
+                           random_state=0), None),
+    }
+    out = {}
+    for name, (estimator, grid) in methods.items():
+        if select == "grid" and grid:
+            estimator = GridSearchCV(estimator, grid, cv=GroupKFold(n_splits=3),
+                                     scoring="neg_mean_squared_error")
+        out[name] = estimator
+    return out
+
+
+def _fit(estimator, X, y, groups):
+    start = perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        if isinstance(estimator, GridSearchCV):
+            estimator.fit(X, y, groups=groups)
+        else:
+            estimator.fit(X, y)
+    fitted = getattr(estimator, "best_estimator_", estimator)
+    return fitted, perf_counter() - start
+
+
+def _certified(model):
+    cert = getattr(model, "certificate_", None)
+    return "none" if cert is None else str(bool(cert.verified))
+
+
+def run_split(experiment, method, estimator, motion_name, split, train_demos, test_demos,
+              *, noise=0.0, rollouts=False, stability_starts=0, seed=0):
+    """Fit one method on some demonstrations of a motion, evaluate on others."""
+    motion = load_lasa(motion_name)
+    rng = np.random.default_rng(seed)
+    train = np.isin(motion.groups, train_demos)
+    test = np.isin(motion.groups, test_demos)
+    X, y, groups = motion.data[train], motion.target[train], motion.groups[train]
+    if noise:
+        X = X + rng.uniform(-noise, noise, size=X.shape)
+    row = {"experiment": experiment, "method": method, "motion": motion_name,
+           "split": split, "n_train": int(train.sum()), "noise": noise}
+    try:
+        model, fit_time = _fit(clone(estimator), X, y, groups)
+    except Exception as exc:  # a failed fit is a result, not a crash
+        row.update(status=f"failed: {type(exc).__name__}: {exc}"[:200])
+        return row
+    y_test, y_hat = motion.target[test], model.predict(motion.data[test])
+    row.update(
+        status="ok",
+        fit_time=fit_time,
+        certified=_certified(model),
+        train_mse=paper_mse(motion.target[train], model.predict(motion.data[train])),
+        test_mse=paper_mse(y_test, y_hat),
+        test_rmse=velocity_rmse(y_test, y_hat),
+        test_e_dot=velocity_cosine_error(y_test, y_hat),
+    )
+    if rollouts:
+        errors = reproduction_errors(model, [motion.demos[i].pos for i in test_demos],
+                                     dt=motion.dt)
+        row.update(test_dtw=float(errors["dtw"].mean()), test_sea=float(errors["sea"].mean()),
+                   final_error=float(errors["final_error"].mean()))
+    if stability_starts:
+        row["stability_rate"] = stability_rate(model, motion.data, factor=3.0,
+                                               n_starts=stability_starts, random_state=seed)
+    return row
+
+
+def plan(args):
+    """The list of job keyword arguments of an experiment."""
+    quick = args.quick
+    methods = make_methods(quick, args.select)
+    chosen = {name: methods[name] for name in args.methods}
+    all_demos = np.arange(7)
+    jobs = []
+    experiment = args.experiment
+    if experiment == "paper":
+        motions = args.motions or (PAPER_MOTIONS[:2] if quick else PAPER_MOTIONS)
+        n_splits = args.n_splits or (2 if quick else 20)
+        splitter = GroupShuffleSplit(n_splits=n_splits, test_size=2, random_state=0)
+        for motion in motions:
+            for split, (tr, te) in enumerate(splitter.split(all_demos, groups=all_demos)):
+                for method, est in chosen.items():
+                    jobs.append(dict(experiment=experiment, method=method, estimator=est,
+                                     motion_name=motion, split=split,
+                                     train_demos=tr, test_demos=te))
+    elif experiment == "ds-opt":
+        motions = args.motions or (lasa_motion_names(multi_models=False)[:2] if quick
+                                   else lasa_motion_names(multi_models=False))
+        for motion in motions:
+            for method, est in chosen.items():
+                jobs.append(dict(experiment=experiment, method=method, estimator=est,
+                                 motion_name=motion, split=0, train_demos=all_demos[:4],
+                                 test_demos=all_demos[4:], rollouts=True,
+                                 stability_starts=20 if quick else 200))
+    elif experiment == "one-demo":
+        motions = args.motions or (PAPER_MOTIONS[:2] if quick else PAPER_MOTIONS)
+        n_splits = args.n_splits or (1 if quick else 7)
+        for motion in motions:
+            for demo in range(n_splits):
+                for method, est in chosen.items():
+                    jobs.append(dict(experiment=experiment, method=method, estimator=est,
+                                     motion_name=motion, split=demo, train_demos=[demo],
+                                     test_demos=np.delete(all_demos, demo)))
+    elif experiment in ("degree", "lyapunov", "ablation", "noise", "size"):
+        motions = args.motions or (PAPER_MOTIONS[:2] if quick else PAPER_MOTIONS)
+        variants = []
+        if experiment == "degree":
+            variants = [(f"PLYDS alpha={a}", PolynomialDSRegressor(alpha=a), {})
+                        for a in (2, 3, 4)]
+        elif experiment == "lyapunov":
+            variants = [(f"PLYDS beta={b}", PolynomialDSRegressor(alpha=3, beta=b), {})
+                        for b in (1, 2, 3)]
+        elif experiment == "ablation":
+            variants = [("least squares (alpha=3)", PolynomialLeastSquares(alpha=3),
+                         {"stability_starts": 20 if quick else 200}),
+                        ("PLYDS (alpha=3)", PolynomialDSRegressor(alpha=3),
+                         {"stability_starts": 20 if quick else 200})]
+        elif experiment == "noise":
+            variants = [(f"{m} noise={level}", est, {"noise": level})
+                        for level in (0.0, 1.0, 2.0, 5.0) for m, est in chosen.items()]
+        elif experiment == "size":
+            variants = [(m, est, {}) for m, est in chosen.items()]
+        for motion in motions:
+            n_train = [1, 2, 4, 6] if experiment == "size" else [4]
+            for k in n_train:
+                for name, est, extra in variants:
+                    jobs.append(dict(experiment=experiment, method=name, estimator=est,
+                                     motion_name=motion, split=k, train_demos=all_demos[:k],
+                                     test_demos=all_demos[k:] if k < 7 else all_demos,
+                                     **extra))
+    else:
+        raise ValueError(f"unknown experiment {experiment!r}; choose from {EXPERIMENTS}")
+    return jobs
+
+
+def _progress(iterable, total, enabled):
+    if not enabled:
+        return iterable
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return iterable
+    return tqdm(iterable, total=total, file=sys.stderr, desc="fits")
+
+
+def execute(jobs, *, n_jobs=1, backend="loky", scheduler=None, progress=True):
+    """Run the jobs with joblib, locally or on a dask.distributed cluster."""
+    calls = (delayed(run_split)(**job) for job in jobs)
+    if backend == "dask":
+        from dask.distributed import Client, LocalCluster
+
+        cluster = None if scheduler else LocalCluster(n_workers=max(1, n_jobs),
+                                                      threads_per_worker=1)
+        with Client(scheduler or cluster):
+            with parallel_config(backend="dask"):
+                results = Parallel(n_jobs=-1, return_as="generator_unordered")(calls)
+                rows = list(_progress(results, len(jobs), progress))
+        if cluster is not None:
+            cluster.close()
+        return rows
+    results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(calls)
+    return list(_progress(results, len(jobs), progress))
+
+
+def summarise(rows, metrics):
+    """Markdown table: mean +- std of each metric per (method, motion)."""
+    keys = sorted({(r["method"], r["motion"]) for r in rows}, key=lambda k: (k[1], k[0]))
+    header = "| motion | method | fits | " + " | ".join(metrics) + " | certified |"
+    lines = [header, "|" + "---|" * (len(metrics) + 4)]
+    for method, motion in keys:
+        group = [r for r in rows if r["method"] == method and r["motion"] == motion]
+        ok = [r for r in group if r["status"] == "ok"]
+        cells = []
+        for metric in metrics:
+            values = np.array([r[metric] for r in ok if metric in r], dtype=float)
+            cells.append(f"{values.mean():.3g} +- {values.std():.2g}" if values.size else "-")
+        certified = sorted({r.get("certified", "-") for r in ok}) or ["-"]
+        failed = len(group) - len(ok)
+        fits = f"{len(ok)}" + (f" ({failed} failed)" if failed else "")
+        lines.append(f"| {motion} | {method} | {fits} | " + " | ".join(cells)
+                     + f" | {'/'.join(certified)} |")
+    # overall means per method across motions
+    lines += ["", "| method | mean over motions | " + " | ".join(metrics) + " |",
+              "|---|---|" + "---|" * len(metrics)]
+    for method in sorted({r["method"] for r in rows}):
+        ok = [r for r in rows if r["method"] == method and r["status"] == "ok"]
+        cells = []
+        for metric in metrics:
+            values = np.array([r[metric] for r in ok if metric in r], dtype=float)
+            cells.append(f"{values.mean():.3g}" if values.size else "-")
+        lines.append(f"| {method} | {len(ok)} fits | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+METRICS = {
+    "paper": ["test_mse", "train_mse", "fit_time"],
+    "ds-opt": ["test_rmse", "test_e_dot", "test_dtw", "test_sea", "stability_rate",
+               "fit_time"],
+    "one-demo": ["test_mse", "test_rmse", "fit_time"],
+    "degree": ["test_mse", "train_mse", "fit_time"],
+    "lyapunov": ["test_mse", "train_mse", "fit_time"],
+    "ablation": ["test_mse", "stability_rate", "fit_time"],
+    "noise": ["test_mse", "fit_time"],
+    "size": ["fit_time", "test_mse"],
+}
+
+
+def write_results(rows, experiment, out):
+    out.mkdir(parents=True, exist_ok=True)
+    fields = sorted({key for row in rows for key in row})
+    with open(out / f"{experiment}.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(sorted(rows, key=lambda r: (r["motion"], r["method"], r["split"])))
+    table = summarise(rows, METRICS[experiment])
+    (out / f"{experiment}.md").write_text(table)
+    return table
+
+
+def plot_results(rows, experiment, out, quick):
+    """A bar chart of the first metric per method and motion; streamlines for the ablation."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return []
+    metric = METRICS[experiment][0]
+    methods = sorted({r["method"] for r in rows})
+    motions = sorted({r["motion"] for r in rows})
+    fig, ax = plt.subplots(figsize=(max(6, 0.8 * len(motions) * len(methods) / 2), 4))
+    width = 0.8 / max(1, len(methods))
+    for i, method in enumerate(methods):
+        means, stds = [], []
+        for motion in motions:
+            values = [r[metric] for r in rows if r["method"] == method
+                      and r["motion"] == motion and r["status"] == "ok" and metric in r]
+            means.append(np.mean(values) if values else np.nan)
+            stds.append(np.std(values) if values else 0.0)
+        ax.bar(np.arange(len(motions)) + i * width, means, width, yerr=stds, label=method)
+    ax.set_xticks(np.arange(len(motions)) + 0.4 - width / 2, motions, rotation=45,
+                  ha="right")
+    ax.set_ylabel(metric)
+    ax.set_yscale("log")
+    ax.legend(fontsize="small")
+    ax.set_title(f"{experiment}: {metric}")
+    fig.tight_layout()
+    paths = [out / f"{experiment}_{metric}.png"]
+    fig.savefig(paths[0], dpi=110)
+    plt.close(fig)
+    if experiment == "ablation":
+        from plyds_sklearn.plotting import plot_field
+
+        for motion in motions[:3]:
+            data = load_lasa(motion)
+            fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+            for ax, model, title in zip(
+                axes,
+                (PolynomialLeastSquares(alpha=3), PolynomialDSRegressor(alpha=3)),
+                ("unconstrained least squares", "certified PLYDS"),
+            ):
+                model.fit(data.data, data.target)
+                plot_field(model, [d.pos for d in data.demos], ax=ax, margin=1.0,
+                           grid_size=40 if quick else 80, lyapunov_levels=0,
+                           title=f"{motion}: {title}")
+            fig.tight_layout()
+            path = out / f"ablation_{motion}_streamlines.png"
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+            paths.append(path)
+    return paths
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.lasa", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("experiment", choices=EXPERIMENTS)
+    parser.add_argument("--methods", nargs="+", default=["PLYDS", "SEDS", "LPV-DS", "BC"],
+                        choices=["PLYDS", "SEDS", "LPV-DS", "BC"])
+    parser.add_argument("--motions", nargs="+", default=None)
+    parser.add_argument("--n-splits", type=int, default=None)
+    parser.add_argument("--n-jobs", type=int, default=1)
+    parser.add_argument("--backend", choices=["loky", "dask"], default="loky")
+    parser.add_argument("--scheduler", default=None,
+                        help="address of a running dask scheduler (with --backend dask)")
+    parser.add_argument("--select", choices=["fixed", "grid"], default="fixed",
+                        help="fixed hyperparameters (BIC for mixtures) or a nested "
+                             "GridSearchCV with GroupKFold over the training demos")
+    parser.add_argument("--quick", action="store_true",
+                        help="few motions and splits, small models: a smoke test")
+    parser.add_argument("--out", type=Path, default=Path("results"))
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+
+    jobs = plan(args)
+    start = perf_counter()
+    rows = execute(jobs, n_jobs=args.n_jobs, backend=args.backend,
+                   scheduler=args.scheduler, progress=not args.no_progress)
+    elapsed = perf_counter() - start
+    table = write_results(rows, args.experiment, args.out)
+    figures = plot_results(rows, args.experiment, args.out, args.quick)
+    print(table)
+    print(f"{len(rows)} fits in {elapsed:.1f} s; wrote {args.out / (args.experiment + '.csv')}, "
+          f"{args.out / (args.experiment + '.md')}"
+          + "".join(f", {p}" for p in figures))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

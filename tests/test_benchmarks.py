@@ -1,0 +1,56 @@
+"""The benchmark command's quick mode runs end to end (the full runs are not CI)."""
+
+import csv
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def lasa_benchmark(monkeypatch):
+    if not (ROOT / "benchmarks" / "lasa.py").exists():
+        pytest.skip("benchmarks/ is not next to the tests")
+    monkeypatch.syspath_prepend(str(ROOT))
+    import benchmarks.lasa
+
+    return benchmarks.lasa
+
+
+def test_quick_paper_protocol(lasa_benchmark, tmp_path, capsys):
+    assert lasa_benchmark.main(["paper", "--quick", "--methods", "PLYDS", "LPV-DS",
+                                "--out", str(tmp_path), "--no-progress"]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "paper.csv")))
+    assert len(rows) == 2 * 2 * 2  # motions x splits x methods
+    assert all(r["status"] == "ok" and r["certified"] == "True" for r in rows)
+    table = (tmp_path / "paper.md").read_text()
+    assert "| GShape | PLYDS |" in table and "test_mse" in table
+    assert (tmp_path / "paper_test_mse.png").stat().st_size > 5000
+    # splits are by whole demonstrations: train and test never share one
+    assert all(int(r["n_train"]) % 1000 == 0 for r in rows)
+
+
+def test_quick_ds_opt_protocol_with_rollout_metrics(lasa_benchmark, tmp_path):
+    assert lasa_benchmark.main(["ds-opt", "--quick", "--methods", "PLYDS",
+                                "--motions", "Sine", "--out", str(tmp_path),
+                                "--no-progress"]) == 0
+    (row,) = csv.DictReader(open(tmp_path / "ds-opt.csv"))
+    for key in ("test_rmse", "test_e_dot", "test_dtw", "test_sea", "stability_rate"):
+        assert float(row[key]) >= 0
+    assert float(row["stability_rate"]) == 1.0
+
+
+def test_quick_ablation_shows_the_unconstrained_fit_is_not_stable(lasa_benchmark, tmp_path):
+    assert lasa_benchmark.main(["ablation", "--quick", "--motions", "Angle",
+                                "--out", str(tmp_path), "--no-progress"]) == 0
+    rows = {r["method"]: r for r in csv.DictReader(open(tmp_path / "ablation.csv"))}
+    assert float(rows["PLYDS (alpha=3)"]["stability_rate"]) == 1.0
+    assert float(rows["least squares (alpha=3)"]["stability_rate"]) < 1.0
+    assert (tmp_path / "ablation_Angle_streamlines.png").exists()
+
+
+def test_unknown_experiment_is_rejected(lasa_benchmark):
+    with pytest.raises(SystemExit):
+        lasa_benchmark.main(["everything"])
