@@ -41,7 +41,12 @@ from joblib import Parallel, delayed, parallel_config
 from sklearn.base import BaseEstimator, RegressorMixin, clone
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.linear_model import LinearRegression
-from sklearn.model_selection import GridSearchCV, GroupKFold, GroupShuffleSplit
+from sklearn.model_selection import (
+    GridSearchCV,
+    GroupKFold,
+    GroupShuffleSplit,
+    cross_validate,
+)
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import PolynomialFeatures
 
@@ -49,11 +54,11 @@ from plyds_sklearn import BCRegressor, LPVDSRegressor, PolynomialDSRegressor, SE
 from plyds_sklearn._base import DynamicalSystemMixin
 from plyds_sklearn.datasets import lasa_motion_names, load_lasa
 from plyds_sklearn.metrics import (
-    paper_mse,
-    reproduction_errors,
-    stability_rate,
-    velocity_cosine_error,
-    velocity_rmse,
+    make_rollout_scorer,
+    make_stability_scorer,
+    paper_mse_scorer,
+    velocity_cosine_scorer,
+    velocity_rmse_scorer,
 )
 
 PAPER_MOTIONS = ["GShape", "PShape", "Sine", "Worm", "Angle", "CShape", "NShape",
@@ -105,100 +110,120 @@ def make_methods(quick, select):
     return out
 
 
-def _fit(estimator, X, y, groups):
-    start = perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        if isinstance(estimator, GridSearchCV):
-            estimator.fit(X, y, groups=groups)
-        else:
-            estimator.fit(X, y)
-    fitted = getattr(estimator, "best_estimator_", estimator)
-    return fitted, perf_counter() - start
+class TrainingNoise(BaseEstimator):
+    """Fit ``estimator`` on positions with uniform noise in [-noise, noise].
+
+    Predictions, rollouts and fitted attributes are those of the fitted copy
+    (``estimator_``), so held-out scoring sees the clean test data.
+    """
+
+    def __init__(self, estimator, noise=0.0, random_state=0):
+        self.estimator = estimator
+        self.noise = noise
+        self.random_state = random_state
+
+    def fit(self, X, y, **fit_params):
+        X = np.asarray(X, dtype=float)
+        rng = np.random.default_rng(self.random_state)
+        noisy = X + rng.uniform(-self.noise, self.noise, size=X.shape)
+        self.estimator_ = clone(self.estimator).fit(noisy, y, **fit_params)
+        return self
+
+    def __getattr__(self, name):
+        fitted = self.__dict__.get("estimator_")
+        if fitted is None or name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(fitted, name)
+
+
+def _scoring(rollouts, stability_starts, dt):
+    scoring = {"mse": paper_mse_scorer, "rmse": velocity_rmse_scorer,
+               "e_dot": velocity_cosine_scorer}
+    if rollouts:
+        scoring.update(dtw=make_rollout_scorer("dtw", dt=dt),
+                       sea=make_rollout_scorer("sea", dt=dt),
+                       final_error=make_rollout_scorer("final_error", dt=dt))
+    if stability_starts:
+        scoring["stability_rate"] = make_stability_scorer(n_starts=stability_starts)
+    return scoring
 
 
 def _certified(model):
+    model = getattr(model, "best_estimator_", model)
+    model = model.__dict__.get("estimator_", model)
     cert = getattr(model, "certificate_", None)
     return "none" if cert is None else str(bool(cert.verified))
 
 
-def run_split(experiment, method, estimator, motion_name, split, train_demos, test_demos,
-              *, noise=0.0, rollouts=False, stability_starts=0, seed=0):
-    """Fit one method on some demonstrations of a motion, evaluate on others."""
+def evaluate(experiment, method, estimator, motion_name, splits, *, rollouts=False,
+             stability_starts=0, noise=0.0):
+    """``cross_validate`` one method on one motion over splits of whole demonstrations.
+
+    ``splits`` lists (train demonstrations, test demonstrations); the
+    returned rows (one per split) carry the fit and score times of
+    ``cross_validate``, the velocity errors (and rollout errors and the
+    stability rate when asked) and whether each fit is certified.
+    """
     motion = load_lasa(motion_name)
-    rng = np.random.default_rng(seed)
-    train = np.isin(motion.groups, train_demos)
-    test = np.isin(motion.groups, test_demos)
-    X, y, groups = motion.data[train], motion.target[train], motion.groups[train]
+    X, y, groups = motion.data, motion.target, motion.groups
+    cv = [(np.flatnonzero(np.isin(groups, tr)), np.flatnonzero(np.isin(groups, te)))
+          for tr, te in splits]
     if noise:
-        X = X + rng.uniform(-noise, noise, size=X.shape)
-    row = {"experiment": experiment, "method": method, "motion": motion_name,
-           "split": split, "n_train": int(train.sum()), "noise": noise}
-    try:
-        model, fit_time = _fit(clone(estimator), X, y, groups)
-    except Exception as exc:  # a failed fit is a result, not a crash
-        row.update(status=f"failed: {type(exc).__name__}: {exc}"[:200])
-        return row
-    y_test, y_hat = motion.target[test], model.predict(motion.data[test])
-    row.update(
-        status="ok",
-        fit_time=fit_time,
-        certified=_certified(model),
-        train_mse=paper_mse(motion.target[train], model.predict(motion.data[train])),
-        test_mse=paper_mse(y_test, y_hat),
-        test_rmse=velocity_rmse(y_test, y_hat),
-        test_e_dot=velocity_cosine_error(y_test, y_hat),
-    )
-    if rollouts:
-        errors = reproduction_errors(model, [motion.demos[i].pos for i in test_demos],
-                                     dt=motion.dt)
-        row.update(test_dtw=float(errors["dtw"].mean()), test_sea=float(errors["sea"].mean()),
-                   final_error=float(errors["final_error"].mean()))
-    if stability_starts:
-        row["stability_rate"] = stability_rate(model, motion.data, factor=3.0,
-                                               n_starts=stability_starts, random_state=seed)
-    return row
+        estimator = TrainingNoise(estimator, noise=noise)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # convergence and fit-failure warnings
+        result = cross_validate(
+            estimator, X, y, groups=groups, cv=cv,
+            scoring=_scoring(rollouts, stability_starts, motion.dt),
+            return_train_score=not rollouts, return_estimator=True, error_score=np.nan,
+            params={"groups": groups} if isinstance(estimator, GridSearchCV) else None,
+        )
+    rows = []
+    for i, (train_idx, _) in enumerate(cv):
+        row = {"experiment": experiment, "method": method, "motion": motion_name,
+               "split": i, "n_train": len(train_idx), "noise": noise,
+               "fit_time": float(result["fit_time"][i]),
+               "score_time": float(result["score_time"][i])}
+        for key, values in result.items():
+            if key.startswith(("test_", "train_")):
+                sign = 1.0 if key.endswith("stability_rate") else -1.0
+                row[key] = sign * float(values[i])
+        row["status"] = "failed" if np.isnan(row["test_mse"]) else "ok"
+        row["certified"] = _certified(result["estimator"][i])
+        rows.append(row)
+    return rows
 
 
 def plan(args):
-    """The list of job keyword arguments of an experiment."""
+    """The list of job keyword arguments of an experiment (one per method and motion)."""
     quick = args.quick
     methods = make_methods(quick, args.select)
     chosen = {name: methods[name] for name in args.methods}
-    all_demos = np.arange(7)
-    jobs = []
+    demos = np.arange(7)
+    ds_opt_split = [(demos[:4], demos[4:])]
     experiment = args.experiment
+    single = lasa_motion_names(multi_models=False)
+    default_motions = {"ds-opt": single[:2] if quick else single}
+    motions = args.motions or default_motions.get(
+        experiment, PAPER_MOTIONS[:2] if quick else PAPER_MOTIONS
+    )
+    stability = 20 if quick else 200
+    variants = [(name, est, {}) for name, est in chosen.items()]
     if experiment == "paper":
-        motions = args.motions or (PAPER_MOTIONS[:2] if quick else PAPER_MOTIONS)
         n_splits = args.n_splits or (2 if quick else 20)
         splitter = GroupShuffleSplit(n_splits=n_splits, test_size=2, random_state=0)
-        for motion in motions:
-            for split, (tr, te) in enumerate(splitter.split(all_demos, groups=all_demos)):
-                for method, est in chosen.items():
-                    jobs.append(dict(experiment=experiment, method=method, estimator=est,
-                                     motion_name=motion, split=split,
-                                     train_demos=tr, test_demos=te))
+        splits = [(demos[tr], demos[te]) for tr, te in splitter.split(demos, groups=demos)]
     elif experiment == "ds-opt":
-        motions = args.motions or (lasa_motion_names(multi_models=False)[:2] if quick
-                                   else lasa_motion_names(multi_models=False))
-        for motion in motions:
-            for method, est in chosen.items():
-                jobs.append(dict(experiment=experiment, method=method, estimator=est,
-                                 motion_name=motion, split=0, train_demos=all_demos[:4],
-                                 test_demos=all_demos[4:], rollouts=True,
-                                 stability_starts=20 if quick else 200))
+        splits = ds_opt_split
+        variants = [(n, e, {"rollouts": True, "stability_starts": stability})
+                    for n, e, _ in variants]
     elif experiment == "one-demo":
-        motions = args.motions or (PAPER_MOTIONS[:2] if quick else PAPER_MOTIONS)
         n_splits = args.n_splits or (1 if quick else 7)
-        for motion in motions:
-            for demo in range(n_splits):
-                for method, est in chosen.items():
-                    jobs.append(dict(experiment=experiment, method=method, estimator=est,
-                                     motion_name=motion, split=demo, train_demos=[demo],
-                                     test_demos=np.delete(all_demos, demo)))
-    elif experiment in ("degree", "lyapunov", "ablation", "noise", "size"):
-        motions = args.motions or (PAPER_MOTIONS[:2] if quick else PAPER_MOTIONS)
-        variants = []
+        splits = [([d], np.delete(demos, d)) for d in range(n_splits)]
+    elif experiment == "size":
+        splits = [(demos[:k], demos[k:]) for k in (1, 2, 4, 6)]
+    else:
+        splits = ds_opt_split
         if experiment == "degree":
             variants = [(f"PLYDS alpha={a}", PolynomialDSRegressor(alpha=a), {})
                         for a in (2, 3, 4)]
@@ -206,26 +231,15 @@ def plan(args):
             variants = [(f"PLYDS beta={b}", PolynomialDSRegressor(alpha=3, beta=b), {})
                         for b in (1, 2, 3)]
         elif experiment == "ablation":
-            variants = [("least squares (alpha=3)", PolynomialLeastSquares(alpha=3),
-                         {"stability_starts": 20 if quick else 200}),
-                        ("PLYDS (alpha=3)", PolynomialDSRegressor(alpha=3),
-                         {"stability_starts": 20 if quick else 200})]
+            variants = [(name, est, {"stability_starts": stability}) for name, est in (
+                ("least squares (alpha=3)", PolynomialLeastSquares(alpha=3)),
+                ("PLYDS (alpha=3)", PolynomialDSRegressor(alpha=3)))]
         elif experiment == "noise":
-            variants = [(f"{m} noise={level}", est, {"noise": level})
-                        for level in (0.0, 1.0, 2.0, 5.0) for m, est in chosen.items()]
-        elif experiment == "size":
-            variants = [(m, est, {}) for m, est in chosen.items()]
-        for motion in motions:
-            n_train = [1, 2, 4, 6] if experiment == "size" else [4]
-            for k in n_train:
-                for name, est, extra in variants:
-                    jobs.append(dict(experiment=experiment, method=name, estimator=est,
-                                     motion_name=motion, split=k, train_demos=all_demos[:k],
-                                     test_demos=all_demos[k:] if k < 7 else all_demos,
-                                     **extra))
-    else:
-        raise ValueError(f"unknown experiment {experiment!r}; choose from {EXPERIMENTS}")
-    return jobs
+            variants = [(f"{name} noise={level}", est, {"noise": level})
+                        for level in (0.0, 1.0, 2.0, 5.0) for name, est in chosen.items()]
+    return [dict(experiment=experiment, method=name, estimator=est, motion_name=motion,
+                 splits=splits, **extra)
+            for motion in motions for name, est, extra in variants]
 
 
 def _progress(iterable, total, enabled):
@@ -235,12 +249,12 @@ def _progress(iterable, total, enabled):
         from tqdm import tqdm
     except ImportError:
         return iterable
-    return tqdm(iterable, total=total, file=sys.stderr, desc="fits")
+    return tqdm(iterable, total=total, file=sys.stderr, desc="method x motion")
 
 
 def execute(jobs, *, n_jobs=1, backend="loky", scheduler=None, progress=True):
     """Run the jobs with joblib, locally or on a dask.distributed cluster."""
-    calls = (delayed(run_split)(**job) for job in jobs)
+    calls = (delayed(evaluate)(**job) for job in jobs)
     if backend == "dask":
         from dask.distributed import Client, LocalCluster
 
@@ -249,12 +263,13 @@ def execute(jobs, *, n_jobs=1, backend="loky", scheduler=None, progress=True):
         with Client(scheduler or cluster):
             with parallel_config(backend="dask"):
                 results = Parallel(n_jobs=-1, return_as="generator_unordered")(calls)
-                rows = list(_progress(results, len(jobs), progress))
+                rows = [row for rows in _progress(results, len(jobs), progress)
+                        for row in rows]
         if cluster is not None:
             cluster.close()
         return rows
     results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(calls)
-    return list(_progress(results, len(jobs), progress))
+    return [row for rows in _progress(results, len(jobs), progress) for row in rows]
 
 
 def summarise(rows, metrics):
@@ -289,12 +304,12 @@ def summarise(rows, metrics):
 
 METRICS = {
     "paper": ["test_mse", "train_mse", "fit_time"],
-    "ds-opt": ["test_rmse", "test_e_dot", "test_dtw", "test_sea", "stability_rate",
+    "ds-opt": ["test_rmse", "test_e_dot", "test_dtw", "test_sea", "test_stability_rate",
                "fit_time"],
     "one-demo": ["test_mse", "test_rmse", "fit_time"],
     "degree": ["test_mse", "train_mse", "fit_time"],
     "lyapunov": ["test_mse", "train_mse", "fit_time"],
-    "ablation": ["test_mse", "stability_rate", "fit_time"],
+    "ablation": ["test_mse", "test_stability_rate", "fit_time"],
     "noise": ["test_mse", "fit_time"],
     "size": ["fit_time", "test_mse"],
 }

@@ -37,20 +37,29 @@ def test_quick_ds_opt_protocol_with_rollout_metrics(lasa_benchmark, tmp_path):
                                 "--motions", "Sine", "--out", str(tmp_path),
                                 "--no-progress"]) == 0
     (row,) = csv.DictReader(open(tmp_path / "ds-opt.csv"))
-    for key in ("test_rmse", "test_e_dot", "test_dtw", "test_sea", "stability_rate"):
+    for key in ("test_rmse", "test_e_dot", "test_dtw", "test_sea", "test_stability_rate"):
         assert float(row[key]) >= 0
-    assert float(row["stability_rate"]) == 1.0
+    assert float(row["test_stability_rate"]) == 1.0
 
 
 def test_quick_ablation_shows_the_unconstrained_fit_is_not_stable(lasa_benchmark, tmp_path):
     assert lasa_benchmark.main(["ablation", "--quick", "--motions", "Angle",
                                 "--out", str(tmp_path), "--no-progress"]) == 0
     rows = {r["method"]: r for r in csv.DictReader(open(tmp_path / "ablation.csv"))}
-    assert float(rows["PLYDS (alpha=3)"]["stability_rate"]) == 1.0
-    assert float(rows["least squares (alpha=3)"]["stability_rate"]) < 1.0
+    assert float(rows["PLYDS (alpha=3)"]["test_stability_rate"]) == 1.0
+    assert float(rows["least squares (alpha=3)"]["test_stability_rate"]) < 1.0
     assert (tmp_path / "ablation_Angle_streamlines.png").exists()
 
 
 def test_unknown_experiment_is_rejected(lasa_benchmark):
     with pytest.raises(SystemExit):
         lasa_benchmark.main(["everything"])
+
+
+def test_dask_backend_runs_the_same_jobs(lasa_benchmark, tmp_path):
+    pytest.importorskip("dask.distributed")
+    assert lasa_benchmark.main(["paper", "--quick", "--methods", "PLYDS",
+                                "--motions", "Sine", "--backend", "dask", "--n-jobs", "1",
+                                "--out", str(tmp_path), "--no-progress"]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "paper.csv")))
+    assert len(rows) == 2 and all(r["certified"] == "True" for r in rows)

@@ -4,7 +4,8 @@ Velocity errors with scorers for ``scoring=`` (:func:`paper_mse`,
 :func:`velocity_rmse`, :func:`velocity_cosine_error`), rollout errors against
 demonstrations (:func:`dtw_distance`, :func:`swept_error_area`,
 :func:`final_point_error`, :func:`reproduction_errors`,
-:func:`make_rollout_scorer`) and :func:`stability_rate`.
+:func:`make_rollout_scorer`) and :func:`stability_rate`
+(:func:`make_stability_scorer`).
 """
 
 from ._scores import (
@@ -19,6 +20,7 @@ from ._trajectories import (
     dtw_distance,
     final_point_error,
     make_rollout_scorer,
+    make_stability_scorer,
     reproduction_errors,
     split_demonstrations,
     stability_rate,
@@ -29,6 +31,7 @@ __all__ = [
     "dtw_distance",
     "final_point_error",
     "make_rollout_scorer",
+    "make_stability_scorer",
     "paper_mse",
     "paper_mse_scorer",
     "reproduction_errors",

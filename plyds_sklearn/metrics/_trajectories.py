@@ -12,6 +12,7 @@ __all__ = [
     "reproduction_errors",
     "stability_rate",
     "make_rollout_scorer",
+    "make_stability_scorer",
 ]
 
 
@@ -233,4 +234,27 @@ def make_rollout_scorer(metric, *, dt, max_points=200):
         return -float(np.mean(errors[metric]))
 
     scorer.__name__ = f"neg_{metric}"
+    return scorer
+
+
+def make_stability_scorer(*, factor=3.0, n_starts=200, random_state=0):
+    """A scorer (for ``scoring=``) of :func:`stability_rate` on the box of ``X``.
+
+    Parameters
+    ----------
+    factor : float, default=3.0
+        Size of the box of random starts, relative to the range of ``X``.
+    n_starts : int, default=200
+    random_state : int, default=0
+
+    Returns
+    -------
+    scorer : callable ``scorer(estimator, X, y) -> float`` (higher is better)
+    """
+
+    def scorer(estimator, X, y=None):
+        return stability_rate(estimator, X, factor=factor, n_starts=n_starts,
+                              random_state=random_state)
+
+    scorer.__name__ = "stability_rate"
     return scorer
