@@ -90,11 +90,15 @@ class PolynomialLeastSquares(DynamicalSystemMixin, RegressorMixin, BaseEstimator
         return self.model_.predict(Z)
 
 
-def make_methods(quick, select):
-    """The estimators to compare, optionally wrapped in a nested GridSearchCV."""
+def make_methods(quick, select, grid_methods=("PLYDS",)):
+    """The estimators to compare; those in ``grid_methods`` wrapped in a nested
+    GridSearchCV (GroupKFold over the training demonstrations) when ``select``
+    is ``"grid"``. SEDS and LPV-DS choose their number of components by BIC.
+    """
     bc_size = (64, 64) if quick else (256, 256)
     methods = {
-        "PLYDS": (PolynomialDSRegressor(alpha=3, beta=1), {"alpha": [2, 3]}),
+        "PLYDS": (PolynomialDSRegressor(alpha=3, beta=1),
+                  {"alpha": [2, 3], "lambda2": [0.0, 1e-4, 1e-3]}),
         "SEDS": (SEDSRegressor(max_iter=100 if quick else 500, random_state=0),
                  {"n_components": [3, 5]}),
         "LPV-DS": (LPVDSRegressor(random_state=0), {"n_components": [3, 5, 7]}),
@@ -103,9 +107,9 @@ def make_methods(quick, select):
     }
     out = {}
     for name, (estimator, grid) in methods.items():
-        if select == "grid" and grid:
+        if select == "grid" and grid and name in grid_methods:
             estimator = GridSearchCV(estimator, grid, cv=GroupKFold(n_splits=3),
-                                     scoring="neg_mean_squared_error")
+                                     scoring=paper_mse_scorer)
         out[name] = estimator
     return out
 
@@ -197,7 +201,9 @@ def evaluate(experiment, method, estimator, motion_name, splits, *, rollouts=Fal
 def plan(args):
     """The list of job keyword arguments of an experiment (one per method and motion)."""
     quick = args.quick
-    methods = make_methods(quick, args.select)
+    # one training demonstration cannot be split for a nested search
+    select = "fixed" if args.experiment == "one-demo" else args.select
+    methods = make_methods(quick, select, args.grid_methods)
     chosen = {name: methods[name] for name in args.methods}
     demos = np.arange(7)
     ds_opt_split = [(demos[:4], demos[4:])]
@@ -398,6 +404,10 @@ def main(argv=None):
     parser.add_argument("--select", choices=["fixed", "grid"], default="fixed",
                         help="fixed hyperparameters (BIC for mixtures) or a nested "
                              "GridSearchCV with GroupKFold over the training demos")
+    parser.add_argument("--grid-methods", nargs="+", default=["PLYDS"],
+                        choices=["PLYDS", "SEDS", "LPV-DS"],
+                        help="methods tuned by the nested search with --select grid "
+                             "(PLYDS: alpha in {2, 3} x lambda2 in {0, 1e-4, 1e-3})")
     parser.add_argument("--quick", action="store_true",
                         help="few motions and splits, small models: a smoke test")
     parser.add_argument("--out", type=Path, default=Path("results"))

@@ -63,3 +63,11 @@ def test_dask_backend_runs_the_same_jobs(lasa_benchmark, tmp_path):
                                 "--out", str(tmp_path), "--no-progress"]) == 0
     rows = list(csv.DictReader(open(tmp_path / "paper.csv")))
     assert len(rows) == 2 and all(r["certified"] == "True" for r in rows)
+
+
+def test_nested_grid_search_selects_inside_the_training_demos(lasa_benchmark, tmp_path):
+    assert lasa_benchmark.main(["paper", "--quick", "--methods", "PLYDS", "--select",
+                                "grid", "--motions", "Sine", "--n-splits", "1",
+                                "--out", str(tmp_path), "--no-progress"]) == 0
+    (row,) = csv.DictReader(open(tmp_path / "paper.csv"))
+    assert row["status"] == "ok" and row["certified"] == "True"
