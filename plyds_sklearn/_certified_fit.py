@@ -34,7 +34,12 @@ from ._lyapunov import (
 )
 from ._polynomial import evaluate_monomials, monomial_exponents
 from .exceptions import CertificateError
-from ._sos import decrease_structure, gram_margins, verify_certificate
+from ._sos import (
+    HIGH_DEGREE_MARGIN,
+    decrease_structure,
+    gram_margins,
+    verify_certificate,
+)
 
 __all__ = ["CertifiedField", "field_program", "fit_certified_field", "regression_factor"]
 
@@ -99,7 +104,8 @@ def regression_factor(features, targets, weights):
     return R, B, transform
 
 
-def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, lambda2):
+def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, lambda2,
+                  high_degree_margin=HIGH_DEGREE_MARGIN):
     """The f-step: regression of the field subject to the decrease condition.
 
     Parameters
@@ -115,6 +121,8 @@ def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, la
         Margin of ``G`` (see :func:`~._sos.gram_margins`).
     lambda1, lambda2 : float
         Elastic-net weights on ``C``: ``lambda1 |C|_1 + lambda2 |C|_F^2``.
+    high_degree_margin : float, default=HIGH_DEGREE_MARGIN
+        Margin of ``G`` on the monomials of degree >= 2, relative to ``eps``.
 
     Returns
     -------
@@ -149,7 +157,7 @@ def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, la
     )
     builder.add_psd_triangle(
         "gram", structure.gram_exponents.shape[0],
-        shift=gram_margins(structure.gram_exponents, eps),
+        shift=gram_margins(structure.gram_exponents, eps, high_degree_margin),
     )
     return builder
 
@@ -223,27 +231,39 @@ class _Fitter:
         return 0.5 * float(self.weights @ np.sum(residual**2, axis=1))
 
     def field_step(self, lyapunov_gram, step):
-        """f-step for fixed Q; returns (coef, certificate) or None."""
-        builder = field_program(
-            self.structure, lyapunov_gram, self.R, self.B, self.transform,
-            eps=self.eps, lambda1=self.lambda1, lambda2=self.lambda2,
-        )
-        solution, record = self._solve(builder, step)
-        if not solution.success:
-            record["verified"] = False
-            return None
-        coef = self.transform @ builder.block(solution.x, "coef").reshape(
-            -1, self.structure.n_dims
-        )
-        coef = _remove_top_degree(self.structure, lyapunov_gram, coef * self.speed_scale)
-        gram = triangle_to_matrix(
-            builder.block(solution.x, "gram"), self.structure.gram_exponents.shape[0]
-        )
-        certificate = verify_certificate(
-            self.structure, lyapunov_gram, coef, gram * self.speed_scale, eps=self.eps
-        )
-        record["verified"] = certificate.verified
-        record["loss"] = self.loss(coef)
+        """f-step for fixed Q; returns (coef, certificate) or None.
+
+        When the solve succeeds but the repaired Gram matrix falls short of
+        positive definite (an ill-conditioned problem whose solver error
+        exceeds the small high-degree margin), the step is solved once more
+        with a 100 times larger high-degree margin.
+        """
+        for margin in (HIGH_DEGREE_MARGIN, 100 * HIGH_DEGREE_MARGIN):
+            builder = field_program(
+                self.structure, lyapunov_gram, self.R, self.B, self.transform,
+                eps=self.eps, lambda1=self.lambda1, lambda2=self.lambda2,
+                high_degree_margin=margin,
+            )
+            solution, record = self._solve(builder, step)
+            if not solution.success:
+                record["verified"] = False
+                return None
+            coef = self.transform @ builder.block(solution.x, "coef").reshape(
+                -1, self.structure.n_dims
+            )
+            coef = _remove_top_degree(
+                self.structure, lyapunov_gram, coef * self.speed_scale
+            )
+            gram = triangle_to_matrix(
+                builder.block(solution.x, "gram"), self.structure.gram_exponents.shape[0]
+            )
+            certificate = verify_certificate(
+                self.structure, lyapunov_gram, coef, gram * self.speed_scale, eps=self.eps
+            )
+            record["verified"] = certificate.verified
+            record["loss"] = self.loss(coef)
+            if certificate.verified:
+                break
         return coef, certificate
 
     def lyapunov_step(self, builder, n_basis, step):

@@ -115,10 +115,11 @@ class DecreaseStructure:
         return sparse.csr_matrix((data, (self._rows, self._lyap_tri)), shape=shape)
 
 
-def gram_margins(gram_exponents, eps):
-    """Lower bounds of the diagonal of ``G``: ``eps`` on linear monomials."""
+def gram_margins(gram_exponents, eps, high_degree_margin=HIGH_DEGREE_MARGIN):
+    """Lower bounds of the diagonal of ``G``: ``eps`` on linear monomials,
+    ``eps * high_degree_margin`` on the others."""
     linear = np.asarray(gram_exponents).sum(axis=1) == 1
-    return np.where(linear, eps, eps * HIGH_DEGREE_MARGIN)
+    return np.where(linear, eps, eps * high_degree_margin)
 
 
 def _gram_products(exponents):

@@ -336,3 +336,14 @@ def test_bad_sample_weight_and_rollout_arguments(spiral_demos):
         model.rollout(X[:2], dt=0.1, n_steps=2.5)
     with pytest.raises(ValueError, match="NaN"):
         model.rollout([[np.nan, 0.0]], dt=0.1, n_steps=3)
+
+
+def test_one_demonstration_is_certified(lasa):
+    # a single demonstration makes the regression ill-conditioned; the solver
+    # error then exceeded the small high-degree Gram margin (found by the
+    # one-demo benchmark) and the f-step retries with a larger one
+    motion = lasa("DoubleBendedLine")
+    train = motion.groups == 3
+    model = PolynomialDSRegressor().fit(motion.data[train], motion.target[train])
+    assert model.certificate_.verified
+    assert model.certificate_.gram_min_eigenvalue > 0

@@ -23,6 +23,9 @@ from ..utils._sklearn import Interval, StrOptions, _fit_context
 __all__ = ["SEDSRegressor", "fit_seds"]
 
 
+_LOG_MIN_SCALE = np.log(1e-4)  # smallest standard deviation, normalised units
+
+
 class _Parameters:
     """SEDS parameters as one unconstrained vector.
 
@@ -52,7 +55,9 @@ class _Parameters:
         L[:, self.tril[0], self.tril[1]] = values.reshape(self.K, -1)
         if log_diagonal:
             d = np.arange(self.n)
-            L[:, d, d] = np.exp(L[:, d, d])
+            # floor the scale: a component collapsing onto a curve (one
+            # demonstration) must not make its covariance singular
+            L[:, d, d] = np.exp(np.maximum(L[:, d, d], _LOG_MIN_SCALE))
         return L
 
     def unpack(self, theta):

@@ -134,3 +134,15 @@ def test_bc_fits_training_data_and_has_no_guarantee(lasa):
     assert "no stability guarantee" in BCRegressor.__doc__
     # nothing pins the attractor: the network does not vanish there
     assert np.linalg.norm(model.predict(np.zeros((1, 2)))) > 1e-6
+
+
+def test_seds_on_one_demonstration(lasa):
+    # components collapsing onto one curve made a covariance singular
+    # (LinAlgError, found by the one-demo benchmark); scales are now floored
+    motion = lasa("GShape")
+    train = motion.groups == 1
+    model = SEDSRegressor(max_iter=200, random_state=0).fit(
+        motion.data[train], motion.target[train]
+    )
+    assert model.certificate_.verified
+    assert np.all(np.isfinite(model.predict(motion.data)))
