@@ -278,33 +278,57 @@ def execute(jobs, *, n_jobs=1, backend="loky", scheduler=None, progress=True):
     return [row for rows in _progress(results, len(jobs), progress) for row in rows]
 
 
+def _mean(rows, metric):
+    values = np.array([r[metric] for r in rows if r["status"] == "ok" and metric in r
+                       and r[metric] not in ("", None)], dtype=float)
+    return values
+
+
 def summarise(rows, metrics):
-    """Markdown table: mean +- std of each metric per (method, motion)."""
-    keys = sorted({(r["method"], r["motion"]) for r in rows}, key=lambda k: (k[1], k[0]))
-    header = "| motion | method | fits | " + " | ".join(metrics) + " | certified |"
-    lines = [header, "|" + "---|" * (len(metrics) + 4)]
-    for method, motion in keys:
-        group = [r for r in rows if r["method"] == method and r["motion"] == motion]
+    """Markdown tables: mean +- std of each metric per (motion, method), with the
+    rank of each method on the first metric within its motion (1 = best), then
+    means over motions and the number of motions each method wins."""
+    higher_is_better = metrics[0].endswith("stability_rate")
+    methods = sorted({r["method"] for r in rows})
+    motions = sorted({r["motion"] for r in rows})
+    header = ("| motion | method | fits | " + " | ".join(metrics)
+              + f" | rank on {metrics[0]} | certified |")
+    lines = [header, "|" + "---|" * (len(metrics) + 5)]
+    wins = dict.fromkeys(methods, 0)
+    for motion in motions:
+        by_method = {m: [r for r in rows if r["method"] == m and r["motion"] == motion]
+                     for m in methods}
+        first = {m: _mean(group, metrics[0]) for m, group in by_method.items()}
+        scored = {m: v.mean() for m, v in first.items() if v.size}
+        order = sorted(scored, key=scored.get, reverse=higher_is_better)
+        if order:
+            wins[order[0]] += 1
+        for method in methods:
+            group = by_method[method]
+            if not group:
+                continue
+            ok = [r for r in group if r["status"] == "ok"]
+            cells = []
+            for metric in metrics:
+                values = _mean(group, metric)
+                cells.append(f"{values.mean():.3g} +- {values.std():.2g}" if values.size
+                             else "-")
+            certified = "/".join(sorted({str(r.get("certified", "-")) for r in ok})) or "-"
+            failed = len(group) - len(ok)
+            fits = f"{len(ok)}" + (f" ({failed} failed)" if failed else "")
+            rank = order.index(method) + 1 if method in order else "-"
+            lines.append(f"| {motion} | {method} | {fits} | " + " | ".join(cells)
+                         + f" | {rank} | {certified} |")
+    lines += ["", f"| method | fits | motions won on {metrics[0]} | "
+              + " | ".join(f"mean {m}" for m in metrics) + " |",
+              "|---|---|---|" + "---|" * len(metrics)]
+    for method in methods:
+        group = [r for r in rows if r["method"] == method]
         ok = [r for r in group if r["status"] == "ok"]
-        cells = []
-        for metric in metrics:
-            values = np.array([r[metric] for r in ok if metric in r], dtype=float)
-            cells.append(f"{values.mean():.3g} +- {values.std():.2g}" if values.size else "-")
-        certified = sorted({r.get("certified", "-") for r in ok}) or ["-"]
-        failed = len(group) - len(ok)
-        fits = f"{len(ok)}" + (f" ({failed} failed)" if failed else "")
-        lines.append(f"| {motion} | {method} | {fits} | " + " | ".join(cells)
-                     + f" | {'/'.join(certified)} |")
-    # overall means per method across motions
-    lines += ["", "| method | mean over motions | " + " | ".join(metrics) + " |",
-              "|---|---|" + "---|" * len(metrics)]
-    for method in sorted({r["method"] for r in rows}):
-        ok = [r for r in rows if r["method"] == method and r["status"] == "ok"]
-        cells = []
-        for metric in metrics:
-            values = np.array([r[metric] for r in ok if metric in r], dtype=float)
-            cells.append(f"{values.mean():.3g}" if values.size else "-")
-        lines.append(f"| {method} | {len(ok)} fits | " + " | ".join(cells) + " |")
+        cells = [f"{_mean(group, m).mean():.3g}" if _mean(group, m).size else "-"
+                 for m in metrics]
+        lines.append(f"| {method} | {len(ok)}/{len(group)} | {wins[method]} | "
+                     + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -319,6 +343,20 @@ METRICS = {
     "noise": ["test_mse", "fit_time"],
     "size": ["fit_time", "test_mse"],
 }
+
+
+def read_rows(path):
+    """Rows of a results CSV, numbers parsed back."""
+    rows = []
+    with open(path, newline="") as handle:
+        for row in csv.DictReader(handle):
+            for key, value in row.items():
+                try:
+                    row[key] = float(value) if key not in ("split",) else int(value)
+                except ValueError:
+                    pass
+            rows.append(row)
+    return rows
 
 
 def write_results(rows, experiment, out):
@@ -412,12 +450,16 @@ def main(argv=None):
                         help="few motions and splits, small models: a smoke test")
     parser.add_argument("--out", type=Path, default=Path("results"))
     parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--from-csv", action="store_true",
+                        help="only rebuild the table and figures from <out>/EXPERIMENT.csv")
     args = parser.parse_args(argv)
 
-    jobs = plan(args)
     start = perf_counter()
-    rows = execute(jobs, n_jobs=args.n_jobs, backend=args.backend,
-                   scheduler=args.scheduler, progress=not args.no_progress)
+    if args.from_csv:
+        rows = read_rows(args.out / f"{args.experiment}.csv")
+    else:
+        rows = execute(plan(args), n_jobs=args.n_jobs, backend=args.backend,
+                       scheduler=args.scheduler, progress=not args.no_progress)
     elapsed = perf_counter() - start
     table = write_results(rows, args.experiment, args.out)
     figures = plot_results(rows, args.experiment, args.out, args.quick)
