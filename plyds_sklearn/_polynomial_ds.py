@@ -133,7 +133,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         resulting pair verified and its loss.
     n_features_in_ : int
         Number of coordinates (dimensions) of the positions.
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape (``n_features_in_``,)
         Column names of ``X`` when it is a DataFrame with string column names.
 
     See Also
