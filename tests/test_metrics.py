@@ -119,3 +119,16 @@ def test_scorers_work_in_cross_validate(spiral_demos):
     for key in scoring:
         scores = result[f"test_{key}"]
         assert np.all(scores <= 0) and np.all(scores > -0.05), key
+
+
+def test_rollout_scorers_see_through_a_grid_search(spiral_demos):
+    # the benchmark's nested search hands GridSearchCV objects to the scorers
+    from sklearn.model_selection import GridSearchCV
+
+    X, y, groups = spiral_demos
+    search = GridSearchCV(PolynomialDSRegressor(), {"alpha": [1]}, cv=GroupKFold(2))
+    search.fit(X, y, groups=groups)
+    assert np.isfinite(make_rollout_scorer("dtw", dt=0.02)(search, X, y))
+    from plyds_sklearn.metrics import make_stability_scorer
+
+    assert make_stability_scorer(n_starts=20)(search, X, y) == 1.0

@@ -228,6 +228,7 @@ def make_rollout_scorer(metric, *, dt, max_points=200):
         raise ValueError(f"metric must be 'dtw', 'sea' or 'final_error'; got {metric!r}.")
 
     def scorer(estimator, X, y=None):
+        estimator = getattr(estimator, "best_estimator_", estimator)  # a search
         X = np.asarray(X, dtype=float)
         demos = [X[idx] for idx in split_demonstrations(X)]
         errors = reproduction_errors(estimator, demos, dt=dt, max_points=max_points)
@@ -253,6 +254,7 @@ def make_stability_scorer(*, factor=3.0, n_starts=200, random_state=0):
     """
 
     def scorer(estimator, X, y=None):
+        estimator = getattr(estimator, "best_estimator_", estimator)  # a search
         return stability_rate(estimator, X, factor=factor, n_starts=n_starts,
                               random_state=random_state)
 
