@@ -169,7 +169,7 @@ def _lift_gram(Q, basis, eps):
     ``V1`` up to the small terms (``V1^2`` is ``m2^T q q^T m2`` with ``q`` the
     coefficients of ``V1`` on the degree-2 monomials ``m2``), so a field that
     ``V1`` certifies nearly satisfies the higher-degree condition too.
-    ``Q`` of a degree-1 basis already of the basis' size is returned as is.
+    A ``Q`` already of the basis' size is only renormalised to trace 1.
     """
     degrees = basis.sum(axis=1)
     if Q.shape[0] == basis.shape[0]:
@@ -301,8 +301,9 @@ def fit_certified_field(
     lyapunov : {"learned", "quadratic"}, default="learned"
         Learn ``Q`` or fix ``V = |z|^2`` (``beta`` is then ignored).
     eps : float, default=1e-2
-        Margins ``Q >= eps I`` and ``G >= eps I`` (``G`` scaled by the RMS
-        demonstrated speed).
+        Margins ``Q >= eps I`` and, on the linear monomials, ``G >= eps I``
+        (so ``Vdot <= -eps |z|^2`` with velocities divided by their RMS); see
+        :func:`~._sos.gram_margins`.
     lambda1, lambda2 : float, default=0.0
         Elastic-net weights on the coefficients of ``f / rms_speed``.
     sample_weight : ndarray of shape (n_samples,), default=None
