@@ -45,6 +45,9 @@ __all__ = ["CertifiedField", "field_program", "fit_certified_field", "regression
 
 # beyond this condition number of the scaled factor, do not invert it
 _MAX_CONDITION = 1e8
+# Clarabel statuses after which a solve is retried with more regularisation
+_RETRY_STATUSES = ("NumericalError", "InsufficientProgress")
+_RETRY_REGULARIZATION = 1e-7
 
 
 @dataclass(frozen=True)
@@ -105,7 +108,7 @@ def regression_factor(features, targets, weights):
 
 
 def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, lambda2,
-                  high_degree_margin=HIGH_DEGREE_MARGIN):
+                  high_degree_margin=HIGH_DEGREE_MARGIN, output_scale=None):
     """The f-step: regression of the field subject to the decrease condition.
 
     Parameters
@@ -123,6 +126,9 @@ def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, la
         Elastic-net weights on ``C``: ``lambda1 |C|_1 + lambda2 |C|_F^2``.
     high_degree_margin : float, default=HIGH_DEGREE_MARGIN
         Margin of ``G`` on the monomials of degree >= 2, relative to ``eps``.
+    output_scale : ndarray of shape (n_dims,), default=None
+        Weight of each velocity component in the loss: the loss is
+        ``1/2 |R C diag(output_scale) - B|^2`` (``None``: all ones).
 
     Returns
     -------
@@ -135,8 +141,9 @@ def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, la
     builder = ProgramBuilder()
     builder.add_variables("coef", n_coef)
     builder.add_variables("gram", structure.n_gram_tri)
+    output_scale = np.ones(n_dims) if output_scale is None else output_scale
     builder.add_least_squares(
-        {"coef": sparse.kron(sparse.csr_matrix(R @ transform), sparse.identity(n_dims))},
+        {"coef": sparse.kron(sparse.csr_matrix(R @ transform), sparse.diags(output_scale))},
         B.ravel(),
     )
     if lambda2 > 0:
@@ -204,30 +211,47 @@ class _Fitter:
     """State of one call of :func:`fit_certified_field`."""
 
     def __init__(self, Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
-                 solver_options):
+                 solver_options, output_scale=None):
         self.Z, self.Zdot, self.weights = Z, Zdot, weights
+        n_dims = Z.shape[1]
+        self.output_scale = np.ones(n_dims) if output_scale is None else output_scale
         self.structure = structure
         self.eps, self.lambda1, self.lambda2 = eps, lambda1, lambda2
         self.solver, self.solver_options = solver, solver_options
         self.features = evaluate_monomials(Z, structure.field_exponents)
         # solve for f / speed_scale so that eps and the penalties are relative
-        self.speed_scale = rms_speed(Zdot, weights)
+        scaled_targets = Zdot * self.output_scale
+        self.speed_scale = rms_speed(scaled_targets, weights)
         self.R, self.B, self.transform = regression_factor(
-            self.features, Zdot / self.speed_scale, weights
+            self.features, scaled_targets / self.speed_scale, weights
         )
         self.history = []
 
     def _solve(self, builder, step):
-        solution = solve_conic(
-            builder.build(), self.solver, solver_options=self.solver_options
-        )
-        record = {"step": step, "status": solution.status,
-                  "solve_time": solution.solve_time, "setup_time": solution.setup_time}
+        program = builder.build()
+        options = dict(self.solver_options or {})
+        solution = solve_conic(program, self.solver, solver_options=options)
+        if (not solution.success and self.solver == "CLARABEL"
+                and solution.status in _RETRY_STATUSES
+                and "static_regularization_constant" not in options):
+            # nearly dependent constraints (a high degree on few, thin
+            # demonstrations, as in 3-D): Clarabel's KKT factorisation fails
+            # at its default regularisation (1e-8) and succeeds at 1e-7
+            self.history.append(self._record(step, solution))
+            options["static_regularization_constant"] = _RETRY_REGULARIZATION
+            solution = solve_conic(program, self.solver, solver_options=options)
+            step = f"{step} (regularised retry)"
+        record = self._record(step, solution)
         self.history.append(record)
         return solution, record
 
+    @staticmethod
+    def _record(step, solution):
+        return {"step": step, "status": solution.status,
+                "solve_time": solution.solve_time, "setup_time": solution.setup_time}
+
     def loss(self, coef):
-        residual = self.features @ coef - self.Zdot
+        residual = (self.features @ coef - self.Zdot) * self.output_scale
         return 0.5 * float(self.weights @ np.sum(residual**2, axis=1))
 
     def field_step(self, lyapunov_gram, step):
@@ -242,7 +266,7 @@ class _Fitter:
             builder = field_program(
                 self.structure, lyapunov_gram, self.R, self.B, self.transform,
                 eps=self.eps, lambda1=self.lambda1, lambda2=self.lambda2,
-                high_degree_margin=margin,
+                high_degree_margin=margin, output_scale=self.output_scale,
             )
             solution, record = self._solve(builder, step)
             if not solution.success:
@@ -289,6 +313,7 @@ def fit_certified_field(
     tol=1e-3,
     solver="CLARABEL",
     solver_options=None,
+    output_scale=None,
 ):
     """Fit ``zdot = f(z)`` and a Lyapunov function certifying ``z -> 0``.
 
@@ -313,6 +338,11 @@ def fit_certified_field(
         Refinement stops when the loss improves by less than this fraction.
     solver : str, default="CLARABEL"
     solver_options : dict, default=None
+    output_scale : ndarray of shape (n_dims,), default=None
+        Weight of each velocity component in the loss, ``1/2 sum_s w_s
+        |(f(z_s) - zdot_s) * output_scale|^2``: with coordinates scaled per
+        axis, ``z = u / output_scale``, this is the loss in the isotropic
+        coordinates ``u``. ``None``: all ones.
 
     Returns
     -------
@@ -327,11 +357,16 @@ def fit_certified_field(
     weights = weights / weights.sum()
     quadratic = lyapunov == "quadratic"
     structure = decrease_structure(n_dims, alpha, 1 if quadratic else beta)
+    if output_scale is not None:
+        output_scale = np.asarray(output_scale, dtype=float)
     fitter = _Fitter(Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
-                     solver_options)
+                     solver_options, output_scale)
 
     basis = structure.lyapunov_exponents
-    Q_quadratic = quadratic_lyapunov_gram(basis, higher_weight=10 * eps)
+    # V = |x - x*|^2 (isotropic in the user's coordinates) plus small higher terms
+    Q_quadratic = quadratic_lyapunov_gram(
+        basis, higher_weight=10 * eps, axis_weight=output_scale, min_eigenvalue=2 * eps
+    )
     best, last = None, None
 
     def consider(Q, path):

@@ -1,4 +1,4 @@
-"""The ``plyds`` command: fit a certified policy on a LASA motion and plot it."""
+"""The ``plyds`` command: fit a certified policy on a LASA motion, plot it, run it on an arm."""
 
 import argparse
 import sys
@@ -9,6 +9,7 @@ import numpy as np
 __all__ = ["main"]
 
 DEMO_MOTION = "Sine"
+_METHODS = ("bc", "lpvds", "plyds", "seds")
 
 
 def _build_parser():
@@ -43,6 +44,45 @@ def _build_parser():
     fit = commands.add_parser("fit", help="fit any LASA motion")
     add_fit_options(fit, motion_default=DEMO_MOTION)
     fit.set_defaults(quick=False)
+
+    simulate = commands.add_parser(
+        "simulate", help="run a fitted policy on a simulated Franka Panda (pybullet)"
+    )
+    simulate.add_argument(
+        "--motion", default=DEMO_MOTION,
+        help="a LASA motion (drawn on a vertical plane, 4 mm per mm) or a 3-D "
+             "manipulation task: prolonged_sine, root_parabola, pick_and_place "
+             f"(default: {DEMO_MOTION})")
+    simulate.add_argument("--method", choices=sorted(_METHODS), default="plyds",
+                          help="estimator to fit (default: plyds)")
+    simulate.add_argument("--alpha", type=int, default=3,
+                          help="PLYDS half-degree of the field (default: 3)")
+    simulate.add_argument("--beta", type=int, default=1,
+                          help="PLYDS half-degree of the Lyapunov function (default: 1)")
+    simulate.add_argument("--n-demos", type=int, default=10,
+                          help="demonstrations generated for a manipulation task "
+                               "(default: 10)")
+    simulate.add_argument("--n-train", type=int, default=None,
+                          help="demonstrations used for training, the rest are held "
+                               "out and run on the arm (default: about 60%%)")
+    simulate.add_argument("--model", default=None,
+                          help="load a fitted estimator from this pickle instead of "
+                               "fitting one")
+    simulate.add_argument("--save-model", default=None,
+                          help="pickle the fitted estimator to this file")
+    simulate.add_argument("--duration", type=float, default=None,
+                          help="seconds per rollout (default: 12, 20 for 3-D tasks)")
+    simulate.add_argument("--push", action="store_true",
+                          help="push the end effector 8 cm sideways after 1.5 s")
+    simulate.add_argument("--frames", default=None,
+                          help="folder for camera frames rendered by pybullet "
+                               "(of the first rollout)")
+    simulate.add_argument("--seed", type=int, default=0,
+                          help="seed of the generated demonstrations (default: 0)")
+    simulate.add_argument("--out", default="plyds_simulate.png",
+                          help="PNG of the end-effector paths (default: "
+                               "plyds_simulate.png)")
+    simulate.add_argument("--no-plot", action="store_true", help="skip the PNG")
     return parser
 
 
@@ -102,10 +142,132 @@ def _run_fit(args, out=None):
     return 0
 
 
+def _make_estimator(args):
+    from . import BCRegressor, LPVDSRegressor, PolynomialDSRegressor, SEDSRegressor
+
+    if args.method == "plyds":
+        return PolynomialDSRegressor(alpha=args.alpha, beta=args.beta)
+    return {"seds": SEDSRegressor, "lpvds": LPVDSRegressor, "bc": BCRegressor}[
+        args.method
+    ](random_state=0)
+
+
+def _load_motion(args):
+    # (data, map to the arm, default duration) or an error message
+    from .datasets import (lasa_motion_names, load_lasa, make_manipulation_demos,
+                           manipulation_task_names)
+    from .sim import TaskSpaceMap
+
+    if args.motion in manipulation_task_names():
+        if args.n_demos < 2:
+            return None, f"--n-demos must be at least 2; got {args.n_demos}"
+        data = make_manipulation_demos(args.motion, n_demos=args.n_demos,
+                                       random_state=args.seed)
+        return (data, data.workspace_map, 20.0), None
+    if args.motion in lasa_motion_names():
+        return (load_lasa(args.motion), TaskSpaceMap.lasa(), 12.0), None
+    names = lasa_motion_names() + manipulation_task_names()
+    return None, f"unknown motion {args.motion!r}; valid names are: {', '.join(names)}"
+
+
+def _run_simulate(args, out=None):
+    import pickle
+
+    from .exceptions import CertificateError
+    from .metrics import paper_mse
+    from .sim import PandaArm, Push, run_policy
+
+    out = sys.stdout if out is None else out
+    loaded, error = _load_motion(args)
+    if error:
+        print(f"plyds: {error}", file=sys.stderr)
+        return 2
+    data, task_map, duration = loaded
+    duration = args.duration or duration
+    n_demos = len(data.demos)
+    n_train = args.n_train or max(1, round(0.6 * n_demos))
+    if not 1 <= n_train < n_demos:
+        print(f"plyds: --n-train must be in 1..{n_demos - 1}; got {n_train}",
+              file=sys.stderr)
+        return 2
+    train = data.groups < n_train
+    if args.model:
+        with open(args.model, "rb") as file:
+            model = pickle.load(file)
+        print(f"loaded {type(model).__name__} from {args.model}", file=out)
+    else:
+        model = _make_estimator(args)
+        start = perf_counter()
+        try:
+            model.fit(data.data[train], data.target[train])
+        except CertificateError as exc:
+            print(f"plyds: {exc}", file=sys.stderr)
+            return 1
+        print(f"fitted {type(model).__name__} on {n_train} of {n_demos} demonstrations "
+              f"of {args.motion} in {perf_counter() - start:.2f} s", file=out)
+    if args.save_model:
+        with open(args.save_model, "wb") as file:
+            pickle.dump(model, file)
+    print(f"test velocity MSE  "
+          f"{paper_mse(data.target[~train], model.predict(data.data[~train])):.3f} "
+          "(mm/s)^2", file=out)
+
+    pushes = ([Push(time=1.5, displacement=0.08 * task_map.basis[0] if
+                    task_map.n_dims == 2 else (0.0, 0.08, 0.0))] if args.push else [])
+    rollouts = []
+    with PandaArm() as arm:
+        for i in range(n_train, n_demos):
+            result = run_policy(model, data.demos[i].pos[0], arm=arm, task_map=task_map,
+                                duration=duration, pushes=pushes)
+            rollouts.append(result)
+            status = "reached" if result.reached else "NOT reached"
+            extra = (f", recovered {result.recovery_time:.2f} s after the push"
+                     if result.recovered else "")
+            print(f"demo {i}: final error {1e3 * result.final_error:.2f} mm ({status} "
+                  f"1 cm at {result.reach_time:.2f} s{extra})", file=out)
+        if args.frames:
+            _write_frames(arm, model, data.demos[n_train].pos[0], task_map, duration,
+                          pushes, args.frames, out)
+    reached = sum(r.reached for r in rollouts)
+    print(f"arm reached the target (1 cm) in {reached} of {len(rollouts)} rollouts",
+          file=out)
+    if not args.no_plot:
+        from .plotting import plot_arm_paths
+
+        ax = plot_arm_paths(rollouts, [d.pos for d in data.demos],
+                            title=f"{args.motion}: {type(model).__name__} on the Panda")
+        ax.figure.tight_layout()
+        ax.figure.savefig(args.out, dpi=120)
+        print(f"plot               {args.out}", file=out)
+    return 0 if reached == len(rollouts) else 1
+
+
+def _write_frames(arm, model, start, task_map, duration, pushes, folder, out,
+                  n_frames=12):
+    from pathlib import Path
+
+    from .sim import run_policy
+    from .utils._optional import import_optional
+
+    plt = import_optional("matplotlib.pyplot", extra="plot", caller="plyds simulate")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    result = run_policy(model, start, arm=arm, task_map=task_map, duration=duration,
+                        pushes=pushes)
+    for k, index in enumerate(np.linspace(0, len(result.time) - 1, n_frames).astype(int)):
+        arm.reset_joints(result.joint_positions[index])
+        plt.imsave(folder / f"frame_{k:02d}.png", arm.render(target=task_map.origin))
+    print(f"frames             {folder}/frame_00.png ... frame_{n_frames - 1:02d}.png",
+          file=out)
+
+
+
 def main(argv=None):
     """Entry point of the ``plyds`` command; returns the exit status."""
     args = _build_parser().parse_args(argv)
     np.set_printoptions(precision=4)
+    if args.command == "simulate":
+        return _run_simulate(args)
     return _run_fit(args)
 
 

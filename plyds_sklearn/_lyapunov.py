@@ -36,13 +36,27 @@ _HINGE_MARGIN = 0.05
 _MAX_HINGE_SAMPLES = 500
 
 
-def quadratic_lyapunov_gram(lyapunov_exponents, *, higher_weight=0.0):
-    """``Q`` of ``V = |z|^2 + higher_weight * |higher monomials|^2``, trace 1.
+def quadratic_lyapunov_gram(lyapunov_exponents, *, higher_weight=0.0, axis_weight=None,
+                            min_eigenvalue=0.0):
+    """``Q`` of ``V = sum_i (a_i z_i)^2 + higher_weight * |higher monomials|^2``, trace 1.
 
-    With only linear monomials in the basis this is ``V = |z|^2 / n_dims``.
+    With only linear monomials and ``axis_weight=None`` (all ``a_i = 1``) this
+    is ``V = |z|^2 / n_dims``. With per-axis coordinates ``z_i = x_i / a_i``,
+    ``axis_weight=a`` makes the quadratic part ``|x|^2``, isotropic in the
+    original coordinates. Diagonal entries are raised to at least
+    ``min_eigenvalue`` (after the trace normalisation, approximately).
     """
-    degrees = np.asarray(lyapunov_exponents).sum(axis=1)
-    diagonal = np.where(degrees == 1, 1.0, higher_weight)
+    exponents = np.asarray(lyapunov_exponents)
+    degrees = exponents.sum(axis=1)
+    linear = degrees == 1
+    diagonal = np.full(len(exponents), float(higher_weight))
+    if axis_weight is None:
+        diagonal[linear] = 1.0
+    else:
+        axis = np.argmax(exponents[linear], axis=1)
+        diagonal[linear] = np.asarray(axis_weight, dtype=float)[axis] ** 2
+    diagonal = diagonal / diagonal.sum()
+    diagonal = np.maximum(diagonal, min_eigenvalue)
     return np.diag(diagonal / diagonal.sum())
 
 

@@ -18,6 +18,11 @@ from .utils._sklearn import Interval, StrOptions, _fit_context, check_is_fitted
 __all__ = ["PolynomialDSRegressor", "PolynomialLyapunov"]
 
 
+# a coordinate that barely moves is scaled as if it spanned this fraction of
+# the largest one, not blown up
+_MIN_AXIS_RATIO = 1e-2
+
+
 @dataclass(frozen=True)
 class PolynomialLyapunov:
     """A polynomial Lyapunov function ``V(z) = m(z)^T Q m(z)``.
@@ -108,12 +113,13 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     coef_ : ndarray of shape (n_monomials, n_dims)
         Coefficients of ``f`` in normalised coordinates:
         ``zdot_i = sum_k coef_[k, i] * z^field_exponents_[k]`` with
-        ``z = (x - attractor_) / scale_`` and ``zdot = xdot / scale_``.
+        ``z = (x - attractor_) / axis_scale_`` and ``zdot = xdot / axis_scale_``
+        (per axis).
     field_exponents_ : ndarray of shape (n_monomials, n_dims)
         Monomial exponents of ``f`` (all of degree ``1..2*alpha``).
     lyapunov_ : PolynomialLyapunov
         The Lyapunov function ``V(z) = m(z)^T Q m(z)``, its basis and how it
-        was found.
+        was found (``z`` as for ``coef_``).
     certificate_ : Certificate
         The stability proof, verified in numpy after the solve: smallest
         eigenvalues of ``Q`` and of the decrease Gram matrix ``G``, the
@@ -121,8 +127,14 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     attractor_ : ndarray of shape (n_dims,)
         Attractor in the units of ``X``.
     scale_ : float
-        Isotropic scale of the normalised coordinates (largest ``|x - x*|``
-        coordinate in the training data).
+        Largest ``|x - x*|`` coordinate in the training data.
+    axis_scale_ : ndarray of shape (n_dims,)
+        Scale of each normalised coordinate: the largest ``|x_i - x*_i|`` in
+        the training data (at least ``1e-2 * scale_``). Every coordinate of
+        ``z`` then spans up to ``[-1, 1]``, which keeps the monomials of a
+        long, thin motion (a 3-D sweep, say) well conditioned. A change of
+        coordinates by a diagonal matrix maps Lyapunov functions to Lyapunov
+        functions, so the certificate in ``z`` proves stability in ``x``.
     max_demo_speed_ : float
         Fastest demonstrated speed; rollouts cap the speed at twice this.
     training_loss_ : float
@@ -264,6 +276,10 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
             The certificate did not verify (unless ``on_uncertified="warn"``).
         """
         Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
+        # z of the mixin is isotropic; refine it per axis (see axis_scale_)
+        axis_ratio = np.maximum(np.max(np.abs(Z), axis=0), _MIN_AXIS_RATIO)
+        self.axis_scale_ = self.scale_ * axis_ratio
+        Z, Zdot = Z / axis_ratio, Zdot / axis_ratio
         beta = 1 if self.lyapunov == "quadratic" else self.beta
         n_basis = monomial_exponents(Z.shape[1], 1, beta).shape[0]
         if self.eps * n_basis >= 1:
@@ -285,6 +301,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
             tol=self.tol,
             solver=self.solver,
             solver_options=self.solver_options,
+            output_scale=axis_ratio,
         )
         self.coef_ = result.coef
         self.field_exponents_ = result.structure.field_exponents
@@ -317,21 +334,32 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
             )
         return self
 
+    def _axis_ratio(self):
+        return self.axis_scale_ / self.scale_
+
+    def _field(self, U):
+        # the field in the per-axis coordinates of coef_
+        return evaluate_monomials(U, self.field_exponents_) @ self.coef_
+
     def _normalised_velocity(self, Z):
-        return evaluate_monomials(Z, self.field_exponents_) @ self.coef_
+        ratio = self._axis_ratio()
+        return self._field(Z / ratio) * ratio
+
+    def _axis_coordinates(self, X):
+        return self._validate_positions(X) / self._axis_ratio()
 
     def lyapunov_value(self, X):
         """The Lyapunov function ``V`` at positions ``X`` (units of ``X``).
 
-        ``V(x) = m(z)^T Q m(z)`` with ``z = (x - attractor_) / scale_``; it is
-        zero at the attractor and positive elsewhere.
+        ``V(x) = m(z)^T Q m(z)`` with ``z = (x - attractor_) / axis_scale_``;
+        it is zero at the attractor and positive elsewhere.
 
         Returns
         -------
         V : ndarray of shape (n_samples,)
         """
-        Z = self._validate_positions(X)
-        return self.lyapunov_(Z)
+        U = self._axis_coordinates(X)  # checks the fit first
+        return self.lyapunov_(U)
 
     def lyapunov_derivative(self, X):
         """Time derivative of ``V`` along the learned field at positions ``X``.
@@ -343,8 +371,8 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         -------
         Vdot : ndarray of shape (n_samples,)
         """
-        Z = self._validate_positions(X)
-        return np.sum(self.lyapunov_.gradient(Z) * self._normalised_velocity(Z), axis=1)
+        U = self._axis_coordinates(X)
+        return np.sum(self.lyapunov_.gradient(U) * self._field(U), axis=1)
 
     def equations(self, *, precision=4):
         """The learned field and Lyapunov function as readable formulas.
@@ -365,8 +393,8 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         names = [f"z{i}" for i in range(n_dims)]
         raw = getattr(self, "feature_names_in_", [f"x{i}" for i in range(n_dims)])
         lines = [
-            f"{z} = ({x} - {a:.{precision}g}) / {self.scale_:.{precision}g}"
-            for z, x, a in zip(names, raw, self.attractor_)
+            f"{z} = ({x} - {a:.{precision}g}) / {s:.{precision}g}"
+            for z, x, a, s in zip(names, raw, self.attractor_, self.axis_scale_)
         ]
         for i, name in enumerate(names):
             poly = format_polynomial(

@@ -32,3 +32,24 @@ def test_bad_n_train(capsys):
 def test_no_command_shows_usage():
     with pytest.raises(SystemExit):
         main([])
+
+
+def test_simulate_runs_the_policy_on_the_arm(tmp_path, capsys):
+    pytest.importorskip("pybullet")
+    out, model, frames = tmp_path / "sim.png", tmp_path / "model.pkl", tmp_path / "frames"
+    assert main(["simulate", "--motion", "Sine", "--n-train", "5", "--duration", "8",
+                 "--push", "--out", str(out), "--save-model", str(model),
+                 "--frames", str(frames)]) == 0
+    text = capsys.readouterr().out
+    assert text.count("recovered") == 2 and "reached the target (1 cm) in 2 of 2" in text
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert len(list(frames.glob("frame_*.png"))) == 12
+    # the saved policy is loaded instead of refitted
+    assert main(["simulate", "--motion", "Sine", "--n-train", "5", "--duration", "8",
+                 "--model", str(model), "--no-plot"]) == 0
+    assert "loaded PolynomialDSRegressor" in capsys.readouterr().out
+
+
+def test_simulate_unknown_motion(capsys):
+    assert main(["simulate", "--motion", "Juggling", "--no-plot"]) == 2
+    assert "pick_and_place" in capsys.readouterr().err

@@ -101,9 +101,10 @@ def test_learned_lyapunov_beats_quadratic_on_angle(lasa):
     mse_quadratic = paper_mse(motion.target, quadratic.predict(motion.data))
     assert mse_learned < 0.9 * mse_quadratic
     assert_allclose(learned.training_loss_, mse_learned, rtol=1e-9)
-    # the fixed V is |x|^2 up to a factor: Q proportional to the identity
-    Q = quadratic.lyapunov_.gram
-    assert_allclose(Q, np.eye(2) * Q[0, 0])
+    # the fixed V is |x - x*|^2 up to a factor, in the user's coordinates
+    away = motion.data[np.linalg.norm(motion.data, axis=1) > 1.0]
+    ratio = quadratic.lyapunov_value(away) / np.sum(away**2, axis=1)
+    assert_allclose(ratio, ratio[0], rtol=1e-9)
 
 
 def test_recovers_a_known_3d_linear_system():

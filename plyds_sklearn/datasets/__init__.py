@@ -1,5 +1,11 @@
 """Demonstration datasets in the package's (X, y, groups) format."""
 
 from ._lasa import lasa_motion_names, load_lasa
+from ._manipulation import make_manipulation_demos, manipulation_task_names
 
-__all__ = ["lasa_motion_names", "load_lasa"]
+__all__ = [
+    "lasa_motion_names",
+    "load_lasa",
+    "make_manipulation_demos",
+    "manipulation_task_names",
+]

@@ -1,0 +1,222 @@
+"""The paper's Table 1 on the simulated arm: three 3-D manipulation tasks, all methods.
+
+For each task (prolonged sine, root parabola, pick and place), 50
+demonstrations are recorded on the simulated Franka Panda
+(:func:`plyds_sklearn.datasets.make_manipulation_demos`). Each method is
+scored by ``cross_validate`` over random splits of whole demonstrations
+(``GroupShuffleSplit``, 70 % train): held-out velocity MSE
+``1/(2N) sum |error|^2`` and fit time, mean +- std over splits. PLYDS chooses
+``alpha`` and ``lambda2`` by a nested ``GridSearchCV`` (``GroupKFold(3)`` over
+the training demonstrations); SEDS and LPV-DS their components by BIC. The
+policies fitted on the first split are then executed on the arm, closed loop,
+from held-out demonstration starts: final distance to the target, whether it
+came within 1 cm, the DTW distance of the end-effector path to the
+demonstration, and the same after a push.
+
+Run from the repository root::
+
+    python -m benchmarks.manipulation --n-jobs 2 --out benchmarks/results
+"""
+
+import argparse
+import warnings
+from pathlib import Path
+from time import perf_counter
+
+import numpy as np
+from joblib import Parallel, delayed
+from sklearn.model_selection import GridSearchCV, GroupKFold, GroupShuffleSplit, cross_validate
+
+from plyds_sklearn.datasets import make_manipulation_demos, manipulation_task_names
+from plyds_sklearn.metrics import dtw_distance, paper_mse_scorer
+
+from .lasa import _certified, make_methods, summarise
+
+METHODS = ["PLYDS", "SEDS", "LPV-DS", "BC"]
+# a degree-6 field in 3-D overfits off the thin tube of demonstrations without
+# ridge (held-out MSE 1e6-1e7 at lambda2 = 0), so the grid reaches further
+PLYDS_GRID = {"alpha": [2, 3], "lambda2": [1e-4, 1e-3, 1e-2]}
+PUSH = (0.0, 0.08, 0.0)  # 8 cm sideways, after 2 s
+
+
+def make_estimators(quick):
+    methods = make_methods(quick, "fixed")
+    methods["PLYDS"] = GridSearchCV(
+        methods["PLYDS"], {"alpha": [2], "lambda2": [1e-3, 1e-2]} if quick else PLYDS_GRID,
+        cv=GroupKFold(n_splits=3), scoring=paper_mse_scorer,
+    )
+    return methods
+
+
+def arm_rollouts(model, data, test_demos, *, duration, push):
+    """Rollouts of a fitted policy on the arm from held-out starts (one arm)."""
+    from plyds_sklearn.sim import PandaArm, Push, run_policy
+
+    model = getattr(model, "best_estimator_", model)
+    pushes = [Push(time=2.0, displacement=PUSH)] if push else []
+    rows = []
+    with PandaArm() as arm:
+        for demo in test_demos:
+            result = run_policy(model, data.demos[demo].pos[0], arm=arm,
+                                task_map=data.workspace_map, duration=duration,
+                                pushes=pushes)
+            rows.append({
+                "final_error_mm": 1e3 * result.final_error,
+                "reached": result.reached,
+                "dtw": (np.nan if push else
+                        dtw_distance(result.policy_position, data.demos[demo].pos)),
+            })
+    return rows
+
+
+def evaluate(task, method, estimator, data, *, n_splits, n_rollouts, duration, seed):
+    """Rows of one (task, method): one per split, arm figures on split 0."""
+    splitter = GroupShuffleSplit(n_splits=n_splits, test_size=0.3, random_state=seed)
+    cv = list(splitter.split(data.data, groups=data.groups))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = cross_validate(
+            estimator, data.data, data.target, groups=data.groups, cv=cv,
+            scoring={"mse": paper_mse_scorer}, return_train_score=True,
+            return_estimator=True, error_score=np.nan,
+            params={"groups": data.groups} if isinstance(estimator, GridSearchCV) else None,
+        )
+    rows = []
+    for i, (train_idx, test_idx) in enumerate(cv):
+        row = {"task": task, "method": method, "split": i, "status": "ok",
+               "fit_time": float(result["fit_time"][i]),
+               "test_mse": -float(result["test_mse"][i]),
+               "train_mse": -float(result["train_mse"][i]),
+               "certified": _certified(result["estimator"][i])}
+        if np.isnan(row["test_mse"]):
+            row["status"] = "failed"
+        if i == 0 and row["status"] == "ok":
+            test_demos = np.unique(data.groups[test_idx])[:n_rollouts]
+            model = result["estimator"][i]
+            plain = arm_rollouts(model, data, test_demos, duration=duration, push=False)
+            pushed = arm_rollouts(model, data, test_demos, duration=duration, push=True)
+            row.update(
+                arm_final_error_mm=float(np.mean([r["final_error_mm"] for r in plain])),
+                arm_max_final_error_mm=float(np.max([r["final_error_mm"] for r in plain])),
+                arm_reached=float(np.mean([r["reached"] for r in plain])),
+                arm_dtw=float(np.mean([r["dtw"] for r in plain])),
+                pushed_reached=float(np.mean([r["reached"] for r in pushed])),
+                pushed_max_final_error_mm=float(
+                    np.max([r["final_error_mm"] for r in pushed])),
+            )
+        rows.append(row)
+    return rows
+
+
+ARM_METRICS = ["arm_final_error_mm", "arm_max_final_error_mm", "arm_reached", "arm_dtw",
+               "pushed_reached", "pushed_max_final_error_mm"]
+
+
+def arm_table(rows):
+    lines = ["| task | method | " + " | ".join(ARM_METRICS) + " |",
+             "|---|---|" + "---|" * len(ARM_METRICS)]
+    for row in rows:
+        if "arm_reached" in row:
+            cells = [f"{row[m]:.3g}" for m in ARM_METRICS]
+            lines.append(f"| {row['task']} | {row['method']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_paths(out, *, n_demos, n_samples, seed, quick):
+    """Figure: PLYDS on the arm for each task, from held-out starts, with a push."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from plyds_sklearn import PolynomialDSRegressor
+    from plyds_sklearn.plotting import plot_arm_paths
+    from plyds_sklearn.sim import PandaArm, Push, run_policy
+
+    fig = plt.figure(figsize=(15, 5))
+    with PandaArm() as arm:
+        for k, task in enumerate(manipulation_task_names()):
+            data = make_manipulation_demos(task, n_demos=n_demos, n_samples=n_samples,
+                                           random_state=seed)
+            train = data.groups < int(0.7 * n_demos)
+            model = PolynomialDSRegressor(alpha=2 if quick else 3, lambda2=1e-3)
+            model.fit(data.data[train], data.target[train])
+            starts = [data.demos[i].pos[0] for i in range(int(0.7 * n_demos), n_demos)][:3]
+            rollouts = [run_policy(model, s, arm=arm, task_map=data.workspace_map,
+                                   duration=20.0, pushes=[Push(2.0, PUSH)] if j == 0 else [])
+                        for j, s in enumerate(starts)]
+            ax = fig.add_subplot(1, 3, k + 1, projection="3d")
+            plot_arm_paths(rollouts, [d.pos for d in data.demos[:10]], ax=ax, title=task)
+    fig.tight_layout()
+    path = out / "manipulation_arm.png"
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.manipulation", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("--tasks", nargs="+", default=manipulation_task_names(),
+                        choices=manipulation_task_names())
+    parser.add_argument("--methods", nargs="+", default=METHODS, choices=METHODS)
+    parser.add_argument("--n-demos", type=int, default=50)
+    parser.add_argument("--n-samples", type=int, default=250,
+                        help="samples per demonstration (default 250; the paper's "
+                             "recordings have 1000)")
+    parser.add_argument("--n-splits", type=int, default=5)
+    parser.add_argument("--n-rollouts", type=int, default=5,
+                        help="held-out starts run on the arm per method (split 0)")
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--n-jobs", type=int, default=1)
+    parser.add_argument("--quick", action="store_true",
+                        help="6 demonstrations, 1 split, small models: a smoke test")
+    parser.add_argument("--out", type=Path, default=Path("results"))
+    parser.add_argument("--no-plot", action="store_true")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.n_demos, args.n_samples, args.n_splits, args.n_rollouts = 6, 100, 1, 1
+        args.duration = 10.0
+
+    start = perf_counter()
+    estimators = make_estimators(args.quick)
+    datasets = {task: make_manipulation_demos(task, n_demos=args.n_demos,
+                                              n_samples=args.n_samples,
+                                              random_state=args.seed)
+                for task in args.tasks}
+    jobs = [delayed(evaluate)(task, method, estimators[method], datasets[task],
+                              n_splits=args.n_splits, n_rollouts=args.n_rollouts,
+                              duration=args.duration, seed=args.seed)
+            for task in args.tasks for method in args.methods]
+    rows = [row for rows in Parallel(n_jobs=args.n_jobs)(jobs) for row in rows]
+    elapsed = perf_counter() - start
+    for row in rows:
+        row["motion"] = row["task"]  # summarise groups by "motion"
+    table = summarise(rows, ["test_mse", "train_mse", "fit_time"])
+    arm = arm_table(rows)
+    args.out.mkdir(parents=True, exist_ok=True)
+    import csv
+
+    keys = sorted({k for row in rows for k in row})
+    with open(args.out / "manipulation.csv", "w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=keys)
+        writer.writeheader()
+        writer.writerows(rows)
+    text = (f"# Manipulation tasks on the simulated arm (Table 1 protocol)\n\n"
+            f"{args.n_demos} demonstrations x {args.n_samples} samples per task, "
+            f"{args.n_splits} splits (70 % train); velocity MSE in (mm/s)^2, fit time "
+            f"in s.\n\n{table}\n## On the arm (split 0, {args.n_rollouts} held-out "
+            f"starts, {args.duration:g} s; pushed: {PUSH} m after 2 s)\n\n{arm}")
+    (args.out / "manipulation.md").write_text(text)
+    print(text)
+    figures = [] if args.no_plot else [plot_paths(
+        args.out, n_demos=min(args.n_demos, 20), n_samples=args.n_samples,
+        seed=args.seed, quick=args.quick)]
+    print(f"{len(rows)} fits in {elapsed:.1f} s; wrote {args.out / 'manipulation.csv'}, "
+          f"{args.out / 'manipulation.md'}" + "".join(f", {p}" for p in figures))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

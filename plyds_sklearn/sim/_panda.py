@@ -1,0 +1,311 @@
+"""A headless PyBullet simulation of the Franka Emika Panda under velocity control.
+
+The arm comes from ``pybullet_data`` (its URDF and meshes ship in the
+pybullet wheel). The end effector is the point between the fingertips
+(``panda_grasptarget``), kept pointing down. Each instance owns its own
+physics client, so several arms (and parallel jobs) never share state.
+"""
+
+import numpy as np
+
+from ..utils._optional import import_optional
+from ._control import joint_velocity_command, orientation_error
+
+__all__ = ["PandaArm"]
+
+_N_ARM_JOINTS = 7
+_EE_LINK = 11  # panda_grasptarget: between the fingertips
+_FINGER_JOINTS = (9, 10)
+# a comfortable posture, elbow up, gripper down, in front of the base
+_REST_POSTURE = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 1.9, np.pi / 4])
+# gripper pointing straight down: a half turn about the world x axis
+_DOWN = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def _pybullet():
+    return import_optional("pybullet", extra="sim", caller="plyds_sklearn.sim")
+
+
+class PandaArm:
+    """A 7-DoF Franka Panda in a headless (``DIRECT``) PyBullet world.
+
+    Joints are driven by PyBullet's velocity motors, with gravity, at
+    ``1 / time_step`` Hz. :meth:`step` turns a task-space velocity of the end
+    effector into joint velocities (:func:`joint_velocity_command`: damped
+    least squares, orientation held, null-space posture, joint position and
+    speed limits from the URDF) and advances the physics by one step.
+
+    Parameters
+    ----------
+    time_step : float, default=1/240
+        Physics and control period (s).
+    orientation_gain : float, default=5.0
+        Gain (1/s) of the correction that keeps the gripper pointing down.
+    damping : float, default=0.02
+        Damping of the least squares near singularities.
+    null_gain : float, default=1.0
+        Gain (1/s) of the pull towards the rest posture in the null space.
+
+    Attributes
+    ----------
+    lower_limits_, upper_limits_ : ndarray of shape (7,)
+        Joint position limits (rad), from the URDF.
+    max_joint_velocity_ : ndarray of shape (7,)
+        Joint speed limits (rad/s), from the URDF.
+    max_joint_force_ : ndarray of shape (7,)
+        Joint torque limits (N m) of the velocity motors, from the URDF.
+    down_orientation_ : ndarray of shape (4,)
+        The gripper-down orientation held during control (quaternion x, y, z, w).
+
+    Examples
+    --------
+    >>> from plyds_sklearn.sim import PandaArm
+    >>> with PandaArm() as arm:  # doctest: +SKIP
+    ...     arm.move_to([0.5, 0.0, 0.3])
+    ...     arm.end_effector_position().round(3)
+    array([0.5, 0. , 0.3])
+    """
+
+    def __init__(self, *, time_step=1.0 / 240.0, orientation_gain=5.0, damping=0.02,
+                 null_gain=1.0):
+        if not (np.isfinite(time_step) and 0 < time_step <= 0.1):
+            raise ValueError(f"time_step must be in (0, 0.1] s; got {time_step!r}.")
+        self.time_step = float(time_step)
+        self.orientation_gain = float(orientation_gain)
+        self.damping = float(damping)
+        self.null_gain = float(null_gain)
+        self._p = _pybullet()
+        pybullet_data = import_optional(
+            "pybullet_data", extra="sim", caller="plyds_sklearn.sim"
+        )
+        self._client = self._p.connect(self._p.DIRECT)
+        p, cid = self._p, self._client
+        p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
+        p.setGravity(0.0, 0.0, -9.81, physicsClientId=cid)
+        p.setTimeStep(self.time_step, physicsClientId=cid)
+        # the floor, for the camera only: the arm works above it
+        p.loadURDF("plane.urdf", physicsClientId=cid)
+        self._robot = p.loadURDF(
+            "franka_panda/panda.urdf", useFixedBase=True, physicsClientId=cid,
+        )
+        info = [p.getJointInfo(self._robot, j, physicsClientId=cid)
+                for j in range(_N_ARM_JOINTS)]
+        self.lower_limits_ = np.array([i[8] for i in info])
+        self.upper_limits_ = np.array([i[9] for i in info])
+        self.max_joint_force_ = np.array([i[10] for i in info])
+        self.max_joint_velocity_ = np.array([i[11] for i in info])
+        self._movable = [j for j in range(p.getNumJoints(self._robot, physicsClientId=cid))
+                         if p.getJointInfo(self._robot, j, physicsClientId=cid)[2]
+                         != p.JOINT_FIXED]
+        self.reset_joints(_REST_POSTURE)
+        self.down_orientation_ = _DOWN.copy()
+
+    # -- lifecycle -----------------------------------------------------------
+    def close(self):
+        """Disconnect the physics client (idempotent)."""
+        if getattr(self, "_client", None) is not None:
+            if self._p.isConnected(self._client):
+                self._p.disconnect(self._client)
+            self._client = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info):
+        self.close()
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: pybullet may be gone
+            pass
+
+    # -- state ---------------------------------------------------------------
+    def joint_positions(self):
+        """Positions (rad) of the seven arm joints."""
+        states = self._p.getJointStates(self._robot, range(_N_ARM_JOINTS),
+                                        physicsClientId=self._client)
+        return np.array([s[0] for s in states])
+
+    def joint_velocities(self):
+        """Velocities (rad/s) of the seven arm joints."""
+        states = self._p.getJointStates(self._robot, range(_N_ARM_JOINTS),
+                                        physicsClientId=self._client)
+        return np.array([s[1] for s in states])
+
+    def end_effector_position(self):
+        """Position (m) of the end effector in the world (base) frame."""
+        state = self._p.getLinkState(self._robot, _EE_LINK, computeForwardKinematics=1,
+                                     physicsClientId=self._client)
+        return np.asarray(state[4])
+
+    def end_effector_velocity(self):
+        """Linear velocity (m/s) of the end effector."""
+        state = self._p.getLinkState(self._robot, _EE_LINK, computeLinkVelocity=1,
+                                     computeForwardKinematics=1,
+                                     physicsClientId=self._client)
+        return np.asarray(state[6])
+
+    def end_effector_orientation(self):
+        """Orientation of the end effector (quaternion x, y, z, w)."""
+        state = self._p.getLinkState(self._robot, _EE_LINK, computeForwardKinematics=1,
+                                     physicsClientId=self._client)
+        return np.asarray(state[5])
+
+    def reset_joints(self, q):
+        """Set the arm's joints to ``q`` at rest (no physics) and hold the fingers."""
+        q = np.asarray(q, dtype=float)
+        for j in range(_N_ARM_JOINTS):
+            self._p.resetJointState(self._robot, j, q[j], 0.0, physicsClientId=self._client)
+        for j in _FINGER_JOINTS:
+            self._p.resetJointState(self._robot, j, 0.02, 0.0, physicsClientId=self._client)
+        self._p.setJointMotorControlArray(
+            self._robot, list(_FINGER_JOINTS), self._p.POSITION_CONTROL,
+            targetPositions=[0.02, 0.02], physicsClientId=self._client,
+        )
+        self._p.setJointMotorControlArray(
+            self._robot, list(range(_N_ARM_JOINTS)), self._p.VELOCITY_CONTROL,
+            targetVelocities=np.zeros(_N_ARM_JOINTS), forces=self.max_joint_force_,
+            physicsClientId=self._client,
+        )
+
+    def move_to(self, position, *, tol=1e-5, max_iter=100):
+        """Place the end effector at ``position`` (gripper down) by inverse kinematics.
+
+        The joints are set directly (no physics): PyBullet's IK from the rest
+        posture gives a first guess, which Gauss-Newton steps on the position
+        and orientation errors (with the controller's damped least squares
+        and joint limits) refine until the position error is below ``tol``.
+
+        Parameters
+        ----------
+        position : array-like of shape (3,)
+            Target position (m) in the world frame.
+        tol : float, default=1e-5
+            Accepted position error (m).
+        max_iter : int, default=100
+            Refinement steps before giving up.
+
+        Returns
+        -------
+        error : float
+            Final position error (m).
+
+        Raises
+        ------
+        ValueError
+            If the position cannot be reached within ``tol`` with the gripper
+            down (outside the arm's workspace).
+        """
+        position = np.asarray(position, dtype=float)
+        if position.shape != (3,) or not np.all(np.isfinite(position)):
+            raise ValueError(f"position must be 3 finite coordinates; got {position!r}.")
+        self.reset_joints(_REST_POSTURE)
+        n_fingers = len(self._movable) - _N_ARM_JOINTS
+        guess = self._p.calculateInverseKinematics(
+            self._robot, _EE_LINK, position.tolist(), self.down_orientation_.tolist(),
+            lowerLimits=list(self.lower_limits_) + [0.0] * n_fingers,
+            upperLimits=list(self.upper_limits_) + [0.04] * n_fingers,
+            jointRanges=list(self.upper_limits_ - self.lower_limits_) + [0.04] * n_fingers,
+            restPoses=list(_REST_POSTURE) + [0.02] * n_fingers,
+            maxNumIterations=100, physicsClientId=self._client,
+        )
+        q = np.clip(np.asarray(guess[:_N_ARM_JOINTS]), self.lower_limits_, self.upper_limits_)
+        unlimited = np.full(_N_ARM_JOINTS, np.inf)
+        error = np.inf
+        for _ in range(max_iter):
+            self.reset_joints(q)
+            offset = position - self.end_effector_position()
+            error = float(np.linalg.norm(offset))
+            twist = np.concatenate([offset, orientation_error(
+                self.end_effector_orientation(), self.down_orientation_)])
+            if error < tol and np.linalg.norm(twist[3:]) < 1e-3:
+                return error
+            q = q + joint_velocity_command(
+                self._jacobian(q), twist, q, lower=self.lower_limits_,
+                upper=self.upper_limits_, max_velocity=unlimited, rest=_REST_POSTURE,
+                damping=1e-3, null_gain=0.1, limit_margin=0.0,
+            )
+            q = np.clip(q, self.lower_limits_, self.upper_limits_)
+        raise ValueError(
+            f"the arm cannot reach {position.round(4).tolist()} m with the gripper "
+            f"down (position error {error:.3g} m after {max_iter} steps): outside "
+            "its workspace."
+        )
+
+    def render(self, *, width=320, height=240, target=(0.5, 0.0, 0.3), distance=1.4,
+               yaw=50.0, pitch=-30.0):
+        """A camera image of the arm from PyBullet's software renderer (headless).
+
+        Parameters
+        ----------
+        width, height : int, default=320, 240
+            Image size (pixels).
+        target : array-like of shape (3,), default=(0.5, 0.0, 0.3)
+            Point the camera looks at (m).
+        distance, yaw, pitch : float, default=1.4, 50.0, -30.0
+            Camera distance (m) and angles (degrees) around ``target``.
+
+        Returns
+        -------
+        image : ndarray of shape (height, width, 3), dtype uint8
+            RGB pixels.
+        """
+        p = self._p
+        view = p.computeViewMatrixFromYawPitchRoll(
+            list(target), distance, yaw, pitch, 0.0, 2, physicsClientId=self._client
+        )
+        projection = p.computeProjectionMatrixFOV(
+            60.0, width / height, 0.05, 5.0, physicsClientId=self._client
+        )
+        _, _, rgba, _, _ = p.getCameraImage(
+            int(width), int(height), view, projection, renderer=p.ER_TINY_RENDERER,
+            physicsClientId=self._client,
+        )
+        return np.asarray(rgba, dtype=np.uint8).reshape(int(height), int(width), 4)[..., :3]
+
+    # -- control ---------------------------------------------------------------
+    def _jacobian(self, q):
+        p = self._p
+        n_movable = len(self._movable)
+        positions = list(q) + [0.02] * (n_movable - _N_ARM_JOINTS)
+        zeros = [0.0] * n_movable
+        linear, angular = p.calculateJacobian(
+            self._robot, _EE_LINK, [0.0, 0.0, 0.0], positions, zeros, zeros,
+            physicsClientId=self._client,
+        )
+        return np.vstack([np.asarray(linear)[:, :_N_ARM_JOINTS],
+                          np.asarray(angular)[:, :_N_ARM_JOINTS]])
+
+    def step(self, velocity):
+        """Drive the end effector at ``velocity`` for one time step.
+
+        Parameters
+        ----------
+        velocity : array-like of shape (3,)
+            Commanded linear velocity (m/s) of the end effector; the
+            orientation is held gripper-down.
+
+        Returns
+        -------
+        qdot : ndarray of shape (7,)
+            The joint velocities commanded to the motors (rad/s), after the
+            limits.
+        """
+        q = self.joint_positions()
+        angular = self.orientation_gain * orientation_error(
+            self.end_effector_orientation(), self.down_orientation_
+        )
+        twist = np.concatenate([np.asarray(velocity, dtype=float), angular])
+        qdot = joint_velocity_command(
+            self._jacobian(q), twist, q, lower=self.lower_limits_,
+            upper=self.upper_limits_, max_velocity=self.max_joint_velocity_,
+            rest=_REST_POSTURE, damping=self.damping, null_gain=self.null_gain,
+        )
+        self._p.setJointMotorControlArray(
+            self._robot, list(range(_N_ARM_JOINTS)), self._p.VELOCITY_CONTROL,
+            targetVelocities=qdot, forces=self.max_joint_force_,
+            physicsClientId=self._client,
+        )
+        self._p.stepSimulation(physicsClientId=self._client)
+        return qdot
