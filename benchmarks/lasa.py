@@ -359,13 +359,18 @@ def read_rows(path):
     return rows
 
 
-def write_results(rows, experiment, out):
-    out.mkdir(parents=True, exist_ok=True)
+def write_csv(rows, path):
+    """Rows (dicts with ``motion``, ``method``, ``split``) as a CSV, sorted."""
+    path.parent.mkdir(parents=True, exist_ok=True)
     fields = sorted({key for row in rows for key in row})
-    with open(out / f"{experiment}.csv", "w", newline="") as handle:
+    with open(path, "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=fields)
         writer.writeheader()
         writer.writerows(sorted(rows, key=lambda r: (r["motion"], r["method"], r["split"])))
+
+
+def write_results(rows, experiment, out):
+    write_csv(rows, out / f"{experiment}.csv")
     table = summarise(rows, METRICS[experiment])
     (out / f"{experiment}.md").write_text(table)
     return table

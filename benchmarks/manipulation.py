@@ -30,7 +30,7 @@ from sklearn.model_selection import GridSearchCV, GroupKFold, GroupShuffleSplit,
 from plyds_sklearn.datasets import make_manipulation_demos, manipulation_task_names
 from plyds_sklearn.metrics import dtw_distance, paper_mse_scorer
 
-from .lasa import _certified, make_methods, summarise
+from .lasa import _certified, make_methods, summarise, write_csv
 
 METHODS = ["PLYDS", "SEDS", "LPV-DS", "BC"]
 # a degree-6 field in 3-D overfits off the thin tube of demonstrations without
@@ -48,25 +48,30 @@ def make_estimators(quick):
     return methods
 
 
-def arm_rollouts(model, data, test_demos, *, duration, push):
-    """Rollouts of a fitted policy on the arm from held-out starts (one arm)."""
+def arm_figures(model, data, test_demos, *, duration):
+    """Arm figures of a fitted policy from held-out starts, plain and pushed (one arm)."""
     from plyds_sklearn.sim import PandaArm, Push, run_policy
 
     model = getattr(model, "best_estimator_", model)
-    pushes = [Push(time=2.0, displacement=PUSH)] if push else []
-    rows = []
+    plain, pushed = [], []
     with PandaArm() as arm:
         for demo in test_demos:
-            result = run_policy(model, data.demos[demo].pos[0], arm=arm,
-                                task_map=data.workspace_map, duration=duration,
-                                pushes=pushes)
-            rows.append({
-                "final_error_mm": 1e3 * result.final_error,
-                "reached": result.reached,
-                "dtw": (np.nan if push else
-                        dtw_distance(result.policy_position, data.demos[demo].pos)),
-            })
-    return rows
+            start = data.demos[demo].pos[0]
+            plain.append(run_policy(model, start, arm=arm, task_map=data.workspace_map,
+                                    duration=duration))
+            pushed.append(run_policy(model, start, arm=arm, task_map=data.workspace_map,
+                                     duration=duration,
+                                     pushes=[Push(time=2.0, displacement=PUSH)]))
+    final_mm = 1e3 * np.array([r.final_error for r in plain])
+    return {
+        "arm_final_error_mm": float(final_mm.mean()),
+        "arm_max_final_error_mm": float(final_mm.max()),
+        "arm_reached": float(np.mean([r.reached for r in plain])),
+        "arm_dtw": float(np.mean([dtw_distance(r.policy_position, data.demos[d].pos)
+                                  for r, d in zip(plain, test_demos)])),
+        "pushed_reached": float(np.mean([r.recovered for r in pushed])),
+        "pushed_max_final_error_mm": float(1e3 * max(r.final_error for r in pushed)),
+    }
 
 
 def evaluate(task, method, estimator, data, *, n_splits, n_rollouts, duration, seed):
@@ -83,7 +88,7 @@ def evaluate(task, method, estimator, data, *, n_splits, n_rollouts, duration, s
         )
     rows = []
     for i, (train_idx, test_idx) in enumerate(cv):
-        row = {"task": task, "method": method, "split": i, "status": "ok",
+        row = {"motion": task, "method": method, "split": i, "status": "ok",
                "fit_time": float(result["fit_time"][i]),
                "test_mse": -float(result["test_mse"][i]),
                "train_mse": -float(result["train_mse"][i]),
@@ -92,18 +97,8 @@ def evaluate(task, method, estimator, data, *, n_splits, n_rollouts, duration, s
             row["status"] = "failed"
         if i == 0 and row["status"] == "ok":
             test_demos = np.unique(data.groups[test_idx])[:n_rollouts]
-            model = result["estimator"][i]
-            plain = arm_rollouts(model, data, test_demos, duration=duration, push=False)
-            pushed = arm_rollouts(model, data, test_demos, duration=duration, push=True)
-            row.update(
-                arm_final_error_mm=float(np.mean([r["final_error_mm"] for r in plain])),
-                arm_max_final_error_mm=float(np.max([r["final_error_mm"] for r in plain])),
-                arm_reached=float(np.mean([r["reached"] for r in plain])),
-                arm_dtw=float(np.mean([r["dtw"] for r in plain])),
-                pushed_reached=float(np.mean([r["reached"] for r in pushed])),
-                pushed_max_final_error_mm=float(
-                    np.max([r["final_error_mm"] for r in pushed])),
-            )
+            row.update(arm_figures(result["estimator"][i], data, test_demos,
+                                   duration=duration))
         rows.append(row)
     return rows
 
@@ -118,11 +113,11 @@ def arm_table(rows):
     for row in rows:
         if "arm_reached" in row:
             cells = [f"{row[m]:.3g}" for m in ARM_METRICS]
-            lines.append(f"| {row['task']} | {row['method']} | " + " | ".join(cells) + " |")
+            lines.append(f"| {row['motion']} | {row['method']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-def plot_paths(out, *, n_demos, n_samples, seed, quick):
+def plot_paths(datasets, out, *, quick):
     """Figure: PLYDS on the arm for each task, from held-out starts, with a push."""
     import matplotlib
 
@@ -135,17 +130,16 @@ def plot_paths(out, *, n_demos, n_samples, seed, quick):
 
     fig = plt.figure(figsize=(15, 5))
     with PandaArm() as arm:
-        for k, task in enumerate(manipulation_task_names()):
-            data = make_manipulation_demos(task, n_demos=n_demos, n_samples=n_samples,
-                                           random_state=seed)
-            train = data.groups < int(0.7 * n_demos)
+        for k, (task, data) in enumerate(datasets.items()):
+            n_train = int(0.7 * len(data.demos))
+            train = data.groups < n_train
             model = PolynomialDSRegressor(alpha=2 if quick else 3, lambda2=1e-3)
             model.fit(data.data[train], data.target[train])
-            starts = [data.demos[i].pos[0] for i in range(int(0.7 * n_demos), n_demos)][:3]
+            starts = [demo.pos[0] for demo in data.demos[n_train:n_train + 3]]
             rollouts = [run_policy(model, s, arm=arm, task_map=data.workspace_map,
                                    duration=20.0, pushes=[Push(2.0, PUSH)] if j == 0 else [])
                         for j, s in enumerate(starts)]
-            ax = fig.add_subplot(1, 3, k + 1, projection="3d")
+            ax = fig.add_subplot(1, len(datasets), k + 1, projection="3d")
             plot_arm_paths(rollouts, [d.pos for d in data.demos[:10]], ax=ax, title=task)
     fig.tight_layout()
     path = out / "manipulation_arm.png"
@@ -191,18 +185,9 @@ def main(argv=None):
             for task in args.tasks for method in args.methods]
     rows = [row for rows in Parallel(n_jobs=args.n_jobs)(jobs) for row in rows]
     elapsed = perf_counter() - start
-    for row in rows:
-        row["motion"] = row["task"]  # summarise groups by "motion"
     table = summarise(rows, ["test_mse", "train_mse", "fit_time"])
     arm = arm_table(rows)
-    args.out.mkdir(parents=True, exist_ok=True)
-    import csv
-
-    keys = sorted({k for row in rows for k in row})
-    with open(args.out / "manipulation.csv", "w", newline="") as file:
-        writer = csv.DictWriter(file, fieldnames=keys)
-        writer.writeheader()
-        writer.writerows(rows)
+    write_csv(rows, args.out / "manipulation.csv")
     text = (f"# Manipulation tasks on the simulated arm (Table 1 protocol)\n\n"
             f"{args.n_demos} demonstrations x {args.n_samples} samples per task, "
             f"{args.n_splits} splits (70 % train); velocity MSE in (mm/s)^2, fit time "
@@ -210,9 +195,7 @@ def main(argv=None):
             f"starts, {args.duration:g} s; pushed: {PUSH} m after 2 s)\n\n{arm}")
     (args.out / "manipulation.md").write_text(text)
     print(text)
-    figures = [] if args.no_plot else [plot_paths(
-        args.out, n_demos=min(args.n_demos, 20), n_samples=args.n_samples,
-        seed=args.seed, quick=args.quick)]
+    figures = [] if args.no_plot else [plot_paths(datasets, args.out, quick=args.quick)]
     print(f"{len(rows)} fits in {elapsed:.1f} s; wrote {args.out / 'manipulation.csv'}, "
           f"{args.out / 'manipulation.md'}" + "".join(f", {p}" for p in figures))
     return 0

@@ -45,9 +45,6 @@ __all__ = ["CertifiedField", "field_program", "fit_certified_field", "regression
 
 # beyond this condition number of the scaled factor, do not invert it
 _MAX_CONDITION = 1e8
-# Clarabel statuses after which a solve is retried with more regularisation
-_RETRY_STATUSES = ("NumericalError", "InsufficientProgress")
-_RETRY_REGULARIZATION = 1e-7
 
 
 @dataclass(frozen=True)
@@ -213,8 +210,8 @@ class _Fitter:
     def __init__(self, Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
                  solver_options, output_scale=None):
         self.Z, self.Zdot, self.weights = Z, Zdot, weights
-        n_dims = Z.shape[1]
-        self.output_scale = np.ones(n_dims) if output_scale is None else output_scale
+        self.output_scale = (np.ones(Z.shape[1]) if output_scale is None
+                             else np.asarray(output_scale, dtype=float))
         self.structure = structure
         self.eps, self.lambda1, self.lambda2 = eps, lambda1, lambda2
         self.solver, self.solver_options = solver, solver_options
@@ -228,27 +225,13 @@ class _Fitter:
         self.history = []
 
     def _solve(self, builder, step):
-        program = builder.build()
-        options = dict(self.solver_options or {})
-        solution = solve_conic(program, self.solver, solver_options=options)
-        if (not solution.success and self.solver == "CLARABEL"
-                and solution.status in _RETRY_STATUSES
-                and "static_regularization_constant" not in options):
-            # nearly dependent constraints (a high degree on few, thin
-            # demonstrations, as in 3-D): Clarabel's KKT factorisation fails
-            # at its default regularisation (1e-8) and succeeds at 1e-7
-            self.history.append(self._record(step, solution))
-            options["static_regularization_constant"] = _RETRY_REGULARIZATION
-            solution = solve_conic(program, self.solver, solver_options=options)
-            step = f"{step} (regularised retry)"
-        record = self._record(step, solution)
+        solution = solve_conic(
+            builder.build(), self.solver, solver_options=self.solver_options
+        )
+        record = {"step": step, "status": solution.status, "retried": solution.retried,
+                  "solve_time": solution.solve_time, "setup_time": solution.setup_time}
         self.history.append(record)
         return solution, record
-
-    @staticmethod
-    def _record(step, solution):
-        return {"step": step, "status": solution.status,
-                "solve_time": solution.solve_time, "setup_time": solution.setup_time}
 
     def loss(self, coef):
         residual = (self.features @ coef - self.Zdot) * self.output_scale
@@ -357,15 +340,14 @@ def fit_certified_field(
     weights = weights / weights.sum()
     quadratic = lyapunov == "quadratic"
     structure = decrease_structure(n_dims, alpha, 1 if quadratic else beta)
-    if output_scale is not None:
-        output_scale = np.asarray(output_scale, dtype=float)
     fitter = _Fitter(Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
                      solver_options, output_scale)
 
     basis = structure.lyapunov_exponents
     # V = |x - x*|^2 (isotropic in the user's coordinates) plus small higher terms
     Q_quadratic = quadratic_lyapunov_gram(
-        basis, higher_weight=10 * eps, axis_weight=output_scale, min_eigenvalue=2 * eps
+        basis, higher_weight=10 * eps, axis_weight=fitter.output_scale,
+        min_eigenvalue=2 * eps,
     )
     best, last = None, None
 

@@ -136,10 +136,14 @@ def _run_fit(args, out=None):
             grid_size=50 if args.quick else 80,
             title=f"{args.motion}: certified PLYDS field (alpha={alpha}, beta={args.beta})",
         )
-        ax.figure.tight_layout()
-        ax.figure.savefig(args.out, dpi=120)
-        print(f"plot               {args.out}", file=out)
+        _save_plot(ax, args.out, out)
     return 0
+
+
+def _save_plot(ax, path, out):
+    ax.figure.tight_layout()
+    ax.figure.savefig(path, dpi=120)
+    print(f"plot               {path}", file=out)
 
 
 def _make_estimator(args):
@@ -226,8 +230,7 @@ def _run_simulate(args, out=None):
             print(f"demo {i}: final error {1e3 * result.final_error:.2f} mm ({status} "
                   f"1 cm at {result.reach_time:.2f} s{extra})", file=out)
         if args.frames:
-            _write_frames(arm, model, data.demos[n_train].pos[0], task_map, duration,
-                          pushes, args.frames, out)
+            _write_frames(arm, rollouts[0], args.frames, out)
     reached = sum(r.reached for r in rollouts)
     print(f"arm reached the target (1 cm) in {reached} of {len(rollouts)} rollouts",
           file=out)
@@ -236,30 +239,24 @@ def _run_simulate(args, out=None):
 
         ax = plot_arm_paths(rollouts, [d.pos for d in data.demos],
                             title=f"{args.motion}: {type(model).__name__} on the Panda")
-        ax.figure.tight_layout()
-        ax.figure.savefig(args.out, dpi=120)
-        print(f"plot               {args.out}", file=out)
+        _save_plot(ax, args.out, out)
     return 0 if reached == len(rollouts) else 1
 
 
-def _write_frames(arm, model, start, task_map, duration, pushes, folder, out,
-                  n_frames=12):
+def _write_frames(arm, result, folder, out, n_frames=12):
+    # camera frames of a finished rollout, replayed from its joint positions
     from pathlib import Path
 
-    from .sim import run_policy
     from .utils._optional import import_optional
 
     plt = import_optional("matplotlib.pyplot", extra="plot", caller="plyds simulate")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    result = run_policy(model, start, arm=arm, task_map=task_map, duration=duration,
-                        pushes=pushes)
     for k, index in enumerate(np.linspace(0, len(result.time) - 1, n_frames).astype(int)):
         arm.reset_joints(result.joint_positions[index])
-        plt.imsave(folder / f"frame_{k:02d}.png", arm.render(target=task_map.origin))
+        plt.imsave(folder / f"frame_{k:02d}.png", arm.render(target=result.target))
     print(f"frames             {folder}/frame_00.png ... frame_{n_frames - 1:02d}.png",
           file=out)
-
 
 
 def main(argv=None):

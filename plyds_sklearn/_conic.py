@@ -62,6 +62,11 @@ def _triangle_scaling(size):
     return np.where(rows == cols, 1.0, _SQRT2)
 
 
+# Clarabel statuses after which a solve is retried once with more regularisation
+_RETRY_STATUSES = ("NumericalError", "InsufficientProgress")
+_RETRY_REGULARIZATION = 1e-7
+
+
 @dataclass
 class ConicProgram:
     """A conic program in the matrix form of the module docstring."""
@@ -86,6 +91,7 @@ class ConicSolution:
     solve_time: float
     setup_time: float
     iterations: int | None = None
+    retried: bool = False
 
 
 class ProgramBuilder:
@@ -260,13 +266,27 @@ def _solve_clarabel(program, options):
         "psd": clarabel.PSDTriangleConeT,
     }
     cones = [cone_types[kind](size) for kind, size in program.cones]
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    for key, value in options.items():
-        setattr(settings, key, value)
-    solver = clarabel.DefaultSolver(P, q, program.A, program.b, cones, settings)
+
+    def solve(settings_options):
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        for key, value in settings_options.items():
+            setattr(settings, key, value)
+        solver = clarabel.DefaultSolver(P, q, program.A, program.b, cones, settings)
+        return solver.solve()
+
     setup_time = perf_counter() - start
-    result = solver.solve()
+    result = solve(options)
+    solve_time = float(result.solve_time)
+    retried = False
+    if (str(result.status) in _RETRY_STATUSES
+            and "static_regularization_constant" not in options):
+        # nearly dependent constraints (a high degree on few, thin 3-D
+        # demonstrations): the KKT factorisation fails at Clarabel's default
+        # regularisation (1e-8) and succeeds at 1e-7
+        result = solve({**options, "static_regularization_constant": _RETRY_REGULARIZATION})
+        solve_time += float(result.solve_time)
+        retried = True
     status = str(result.status)
     success = status in ("Solved", "AlmostSolved")
     return ConicSolution(
@@ -274,9 +294,10 @@ def _solve_clarabel(program, options):
         status=status,
         success=success,
         solver="CLARABEL",
-        solve_time=float(result.solve_time),
+        solve_time=solve_time,
         setup_time=setup_time,
         iterations=int(result.iterations),
+        retried=retried,
     )
 
 

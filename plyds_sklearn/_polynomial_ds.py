@@ -141,8 +141,9 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         ``1/(2N) sum |f(x) - xdot|^2`` on the training data, units of ``X``
         per time squared (weighted by ``sample_weight``).
     fit_history_ : list of dict
-        One record per convex solve: step, solver status, times, whether the
-        resulting pair verified and its loss.
+        One record per convex solve: step, solver status, whether Clarabel
+        had to retry with more regularisation, times, whether the resulting
+        pair verified and its loss.
     n_features_in_ : int
         Number of coordinates (dimensions) of the positions.
     feature_names_in_ : ndarray of shape (``n_features_in_``,)

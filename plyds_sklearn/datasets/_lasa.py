@@ -14,6 +14,8 @@ import numpy as np
 from scipy.io import loadmat
 from sklearn.utils import Bunch
 
+from ._demonstrations import demonstrations_bunch
+
 __all__ = ["load_lasa", "lasa_motion_names"]
 
 _SINGLE_PATTERN = (
@@ -145,17 +147,10 @@ def load_lasa(name, *, n_demos=None, return_X_y=False):
                 f"n_demos must be an integer in 1..{len(demos)}; got {n_demos!r}."
             )
         demos = demos[: int(n_demos)]
-    data = np.vstack([d["pos"] for d in demos])
-    target = np.vstack([d["vel"] for d in demos])
-    if return_X_y:
-        return data, target
-    return Bunch(
-        data=data,
-        target=target,
-        groups=np.concatenate([np.full(len(d["pos"]), i) for i, d in enumerate(demos)]),
-        demos=[Bunch(**{k: v.copy() for k, v in d.items()}) for d in demos],
+    return demonstrations_bunch(
+        [Bunch(**{k: v.copy() for k, v in d.items()}) for d in demos],
+        return_X_y=return_X_y,
         dt=dt,
-        attractor=np.zeros(2),
         name=name,
         DESCR=_DESCR.format(name=name, n_demos=len(demos), dt=dt),
     )

@@ -11,6 +11,8 @@ demonstrations. Each path is a genuinely 3-D curve (no plane contains it).
 import numpy as np
 from sklearn.utils import Bunch, check_random_state
 
+from ._demonstrations import demonstrations_bunch
+
 __all__ = ["make_manipulation_demos", "manipulation_task_names"]
 
 # the arm's target (m, base frame) of every task: in front of the base, at a
@@ -100,7 +102,7 @@ def _nominal_path(task, s, shape):
     return target + offset
 
 
-def scripted_path(task, times, duration, start_offset=np.zeros(3), shape=1.0):
+def scripted_path(task, times, duration, start_offset=None, shape=1.0):
     """Reference positions and velocities of the expert at ``times``.
 
     Progress along the nominal path follows a minimum-jerk profile over
@@ -111,6 +113,8 @@ def scripted_path(task, times, duration, start_offset=np.zeros(3), shape=1.0):
     -------
     positions, velocities : ndarray of shape (n_times, 3)
     """
+    start_offset = np.zeros(3) if start_offset is None else np.asarray(start_offset)
+
     def position(t):
         s = _smoothstep(t / duration)
         fade = 1.0 - _smoothstep(s / 0.8)
@@ -123,13 +127,12 @@ def scripted_path(task, times, duration, start_offset=np.zeros(3), shape=1.0):
 
 def _record_demo(arm, task, duration, start_offset, shape, n_samples):
     """Track one scripted path on the arm; positions (m) and velocities (m/s)."""
-    start, _ = scripted_path(task, np.zeros(1), duration, start_offset, shape)
-    arm.move_to(start[0])
     n_steps = int(round((duration + _HOLD) / arm.time_step))
     times = arm.time_step * np.arange(n_steps + 1)
     reference, reference_velocity = scripted_path(
         task, times, duration, start_offset, shape
     )
+    arm.move_to(reference[0])
     positions = np.empty((n_steps + 1, 3))
     velocities = np.empty((n_steps + 1, 3))
     for k in range(n_steps + 1):
@@ -139,10 +142,11 @@ def _record_demo(arm, task, duration, start_offset, shape, n_samples):
             arm.step(reference_velocity[k]
                      + _TRACKING_GAIN * (reference[k] - positions[k]))
     sample_times = np.linspace(0.0, times[-1], n_samples)
-    resample = np.column_stack
-    pos = resample([np.interp(sample_times, times, positions[:, i]) for i in range(3)])
-    vel = resample([np.interp(sample_times, times, velocities[:, i]) for i in range(3)])
-    return sample_times, pos, vel
+
+    def resample(values):
+        return np.column_stack([np.interp(sample_times, times, v) for v in values.T])
+
+    return sample_times, resample(positions), resample(velocities)
 
 
 def make_manipulation_demos(task, n_demos=50, *, noise=0.5, start_spread=30.0,
@@ -236,18 +240,11 @@ def make_manipulation_demos(task, n_demos=50, *, noise=0.5, start_spread=30.0,
             vel_mm += rng.normal(scale=noise, size=vel_mm.shape)
             demos.append(Bunch(pos=pos_mm, vel=vel_mm, t=t))
 
-    data = np.vstack([d.pos for d in demos])
-    velocities = np.vstack([d.vel for d in demos])
-    if return_X_y:
-        return data, velocities
     dt = float(np.mean([d.t[1] - d.t[0] for d in demos]))
-    return Bunch(
-        data=data,
-        target=velocities,
-        groups=np.repeat(np.arange(len(demos)), int(n_samples)),
-        demos=demos,
+    return demonstrations_bunch(
+        demos,
+        return_X_y=return_X_y,
         dt=dt,
-        attractor=np.zeros(3),
         workspace_map=TaskSpaceMap(target, scale=1e-3),
         name=task,
         DESCR=_DESCR.format(

@@ -96,8 +96,9 @@ def joint_velocity_command(
     J = np.asarray(jacobian, dtype=float)
     q = np.asarray(q, dtype=float)
     twist = np.asarray(twist, dtype=float)
-    # pinv, not solve: with no damping J J^T is singular for a non-square J
-    J_pinv = J.T @ np.linalg.pinv(J @ J.T + damping**2 * np.eye(J.shape[0]))
+    JJt = J @ J.T + damping**2 * np.eye(J.shape[0])
+    # damped: J J^T + d^2 I is positive definite; undamped it may be singular
+    J_pinv = np.linalg.solve(JJt, J).T if damping > 0 else J.T @ np.linalg.pinv(JJt)
     qdot = J_pinv @ twist
     if rest is not None:
         # projector onto the null space of J (of its damped pseudo-inverse)

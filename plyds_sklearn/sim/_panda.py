@@ -15,7 +15,9 @@ __all__ = ["PandaArm"]
 
 _N_ARM_JOINTS = 7
 _EE_LINK = 11  # panda_grasptarget: between the fingertips
-_FINGER_JOINTS = (9, 10)
+_FINGER_JOINTS = (9, 10)  # the only other movable joints
+_FINGER_OPENING = 0.02  # m, each finger: held half open
+_FINGER_TRAVEL = 0.04  # m, each finger's range
 # a comfortable posture, elbow up, gripper down, in front of the base
 _REST_POSTURE = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 1.9, np.pi / 4])
 # gripper pointing straight down: a half turn about the world x axis
@@ -94,9 +96,6 @@ class PandaArm:
         self.upper_limits_ = np.array([i[9] for i in info])
         self.max_joint_force_ = np.array([i[10] for i in info])
         self.max_joint_velocity_ = np.array([i[11] for i in info])
-        self._movable = [j for j in range(p.getNumJoints(self._robot, physicsClientId=cid))
-                         if p.getJointInfo(self._robot, j, physicsClientId=cid)[2]
-                         != p.JOINT_FIXED]
         self.reset_joints(_REST_POSTURE)
         self.down_orientation_ = _DOWN.copy()
 
@@ -158,10 +157,12 @@ class PandaArm:
         for j in range(_N_ARM_JOINTS):
             self._p.resetJointState(self._robot, j, q[j], 0.0, physicsClientId=self._client)
         for j in _FINGER_JOINTS:
-            self._p.resetJointState(self._robot, j, 0.02, 0.0, physicsClientId=self._client)
+            self._p.resetJointState(self._robot, j, _FINGER_OPENING, 0.0,
+                                    physicsClientId=self._client)
         self._p.setJointMotorControlArray(
             self._robot, list(_FINGER_JOINTS), self._p.POSITION_CONTROL,
-            targetPositions=[0.02, 0.02], physicsClientId=self._client,
+            targetPositions=[_FINGER_OPENING] * len(_FINGER_JOINTS),
+            physicsClientId=self._client,
         )
         self._p.setJointMotorControlArray(
             self._robot, list(range(_N_ARM_JOINTS)), self._p.VELOCITY_CONTROL,
@@ -201,13 +202,14 @@ class PandaArm:
         if position.shape != (3,) or not np.all(np.isfinite(position)):
             raise ValueError(f"position must be 3 finite coordinates; got {position!r}.")
         self.reset_joints(_REST_POSTURE)
-        n_fingers = len(self._movable) - _N_ARM_JOINTS
+        n_fingers = len(_FINGER_JOINTS)
         guess = self._p.calculateInverseKinematics(
             self._robot, _EE_LINK, position.tolist(), self.down_orientation_.tolist(),
             lowerLimits=list(self.lower_limits_) + [0.0] * n_fingers,
-            upperLimits=list(self.upper_limits_) + [0.04] * n_fingers,
-            jointRanges=list(self.upper_limits_ - self.lower_limits_) + [0.04] * n_fingers,
-            restPoses=list(_REST_POSTURE) + [0.02] * n_fingers,
+            upperLimits=list(self.upper_limits_) + [_FINGER_TRAVEL] * n_fingers,
+            jointRanges=list(self.upper_limits_ - self.lower_limits_)
+            + [_FINGER_TRAVEL] * n_fingers,
+            restPoses=list(_REST_POSTURE) + [_FINGER_OPENING] * n_fingers,
             maxNumIterations=100, physicsClientId=self._client,
         )
         q = np.clip(np.asarray(guess[:_N_ARM_JOINTS]), self.lower_limits_, self.upper_limits_)
@@ -267,9 +269,9 @@ class PandaArm:
     # -- control ---------------------------------------------------------------
     def _jacobian(self, q):
         p = self._p
-        n_movable = len(self._movable)
-        positions = list(q) + [0.02] * (n_movable - _N_ARM_JOINTS)
-        zeros = [0.0] * n_movable
+        # pybullet wants every movable joint: the arm's, then the fingers'
+        positions = list(q) + [_FINGER_OPENING] * len(_FINGER_JOINTS)
+        zeros = [0.0] * len(positions)
         linear, angular = p.calculateJacobian(
             self._robot, _EE_LINK, [0.0, 0.0, 0.0], positions, zeros, zeros,
             physicsClientId=self._client,

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._base import DynamicalSystemMixin
 from .._rollout import speed_limited
 from ._workspace import TaskSpaceMap
 
@@ -147,6 +148,19 @@ def _settling_time(time, distance, tol, after):
     return float(time[outside[-1] + 1])
 
 
+def _velocity_function(estimator, start):
+    """``predict`` of the estimator, checked once on ``start``.
+
+    For the package's own estimators the per-step call skips scikit-learn's
+    input validation (half the cost of a control step): the loop only ever
+    passes one finite row of the fitted dimension.
+    """
+    estimator.predict(start[None])  # not fitted or wrong dimension: raise here
+    if isinstance(estimator, DynamicalSystemMixin):
+        return estimator._velocity
+    return estimator.predict
+
+
 def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
                max_speed=None, tol=0.01):
     """Drive the arm with a fitted velocity field, closed loop, from ``start``.
@@ -214,6 +228,7 @@ def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
         demo_speed = getattr(estimator, "max_demo_speed_", None)
         max_speed = np.inf if demo_speed is None else _SPEED_FACTOR * demo_speed
 
+    velocity_of = _velocity_function(estimator, start)
     arm.move_to(task_map.to_world(start)[0])
     n_steps = int(round(duration / arm.time_step))
     time = arm.time_step * np.arange(n_steps + 1)
@@ -232,7 +247,7 @@ def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
             velocity = push.velocity
         else:
             z = task_map.to_policy(position[k])
-            zdot = speed_limited(np.asarray(estimator.predict(z), dtype=float), max_speed)
+            zdot = speed_limited(np.asarray(velocity_of(z), dtype=float), max_speed)
             velocity = task_map.velocity_to_world(zdot)[0]
             # a 2-D policy says nothing off its plane: hold the plane
             velocity = velocity - _PLANE_GAIN * off_plane @ (position[k] - task_map.origin)

@@ -178,6 +178,13 @@ def test_3d_policy_reaches_the_target_from_every_demo_start(arm, pick_and_place)
         assert result.final_error < 0.01, result.final_error
 
 
+def test_thin_3d_demos_fit_through_the_regularised_retry(pick_and_place):
+    # degree 6 on four thin 3-D paths: Clarabel's first factorisation fails
+    policy = PolynomialDSRegressor(alpha=3).fit(pick_and_place.data, pick_and_place.target)
+    assert policy.certificate_.verified
+    assert any(record["retried"] for record in policy.fit_history_)
+
+
 def test_pushed_rollout_recovers(arm, sine_policy):
     sine, policy = sine_policy
     start = sine.demos[0].pos[0]
