@@ -38,20 +38,22 @@ from time import perf_counter
 
 import numpy as np
 from joblib import Parallel, delayed, parallel_config
-from sklearn.base import BaseEstimator, RegressorMixin, clone
+from sklearn.base import BaseEstimator, clone
 from sklearn.exceptions import ConvergenceWarning
-from sklearn.linear_model import LinearRegression
 from sklearn.model_selection import (
     GridSearchCV,
     GroupKFold,
     GroupShuffleSplit,
     cross_validate,
 )
-from sklearn.pipeline import make_pipeline
-from sklearn.preprocessing import PolynomialFeatures
 
-from plyds_sklearn import BCRegressor, LPVDSRegressor, PolynomialDSRegressor, SEDSRegressor
-from plyds_sklearn._base import DynamicalSystemMixin
+from plyds_sklearn import (
+    BCRegressor,
+    LPVDSRegressor,
+    PolynomialDSRegressor,
+    PolynomialLSRegressor,
+    SEDSRegressor,
+)
 from plyds_sklearn.datasets import lasa_motion_names, load_lasa
 from plyds_sklearn.metrics import (
     make_rollout_scorer,
@@ -65,29 +67,6 @@ PAPER_MOTIONS = ["GShape", "PShape", "Sine", "Worm", "Angle", "CShape", "NShape"
                  "DoubleBendedLine"]
 EXPERIMENTS = ["paper", "ds-opt", "one-demo", "degree", "ablation", "lyapunov", "noise",
                "size"]
-
-
-class PolynomialLeastSquares(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
-    """Unconstrained polynomial regression in the normalised coordinates (ablation).
-
-    The same monomials as PolynomialDSRegressor (degree ``1..2*alpha``, no
-    constant term) fitted by least squares, with no stability constraint.
-    """
-
-    def __init__(self, alpha=3, attractor=None):
-        self.alpha = alpha
-        self.attractor = attractor
-
-    def fit(self, X, y):
-        Z, Zdot, _ = self._validate_demonstrations(X, y)
-        self.model_ = make_pipeline(
-            PolynomialFeatures(2 * self.alpha, include_bias=False),
-            LinearRegression(fit_intercept=False),
-        ).fit(Z, Zdot)
-        return self
-
-    def _normalised_velocity(self, Z):
-        return self.model_.predict(Z)
 
 
 def make_methods(quick, select, grid_methods=("PLYDS",)):
@@ -238,7 +217,7 @@ def plan(args):
                         for b in (1, 2, 3)]
         elif experiment == "ablation":
             variants = [(name, est, {"stability_starts": stability}) for name, est in (
-                ("least squares (alpha=3)", PolynomialLeastSquares(alpha=3)),
+                ("least squares (alpha=3)", PolynomialLSRegressor(alpha=3)),
                 ("PLYDS (alpha=3)", PolynomialDSRegressor(alpha=3)))]
         elif experiment == "noise":
             variants = [(f"{name} noise={level}", est, {"noise": level})
@@ -416,7 +395,7 @@ def plot_results(rows, experiment, out, quick):
             fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
             for ax, model, title in zip(
                 axes,
-                (PolynomialLeastSquares(alpha=3), PolynomialDSRegressor(alpha=3)),
+                (PolynomialLSRegressor(alpha=3), PolynomialDSRegressor(alpha=3)),
                 ("unconstrained least squares", "certified PLYDS"),
             ):
                 model.fit(data.data, data.target)

@@ -6,7 +6,8 @@ and velocities and follow scikit-learn's API (``fit`` / ``predict`` /
 :class:`PolynomialDSRegressor` proves inside ``fit`` that every trajectory
 converges to the attractor; the baselines :class:`SEDSRegressor` and
 :class:`LPVDSRegressor` are stable by their own quadratic certificates, and
-:class:`BCRegressor` (behavioural cloning) has no stability guarantee.
+:class:`BCRegressor` (behavioural cloning) and :class:`PolynomialLSRegressor`
+(the same polynomial without the constraint) have no stability guarantee.
 
 Loaders live in :mod:`plyds_sklearn.datasets` and plots in
 :mod:`plyds_sklearn.plotting`; neither is imported here, so ``import
@@ -16,7 +17,7 @@ plyds_sklearn`` stays fast and quiet.
 from ._mixture import QuadraticCertificate
 from ._polynomial_ds import PolynomialDSRegressor, PolynomialLyapunov
 from ._sos import Certificate
-from .baselines import BCRegressor, LPVDSRegressor, SEDSRegressor
+from .baselines import BCRegressor, LPVDSRegressor, PolynomialLSRegressor, SEDSRegressor
 from .exceptions import CertificateError
 
 __version__ = "0.1.0"
@@ -27,6 +28,7 @@ __all__ = [
     "CertificateError",
     "LPVDSRegressor",
     "PolynomialDSRegressor",
+    "PolynomialLSRegressor",
     "PolynomialLyapunov",
     "QuadraticCertificate",
     "SEDSRegressor",

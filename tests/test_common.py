@@ -15,6 +15,7 @@ from plyds_sklearn import (
     BCRegressor,
     LPVDSRegressor,
     PolynomialDSRegressor,
+    PolynomialLSRegressor,
     SEDSRegressor,
 )
 
@@ -25,6 +26,7 @@ ESTIMATORS = [
     LPVDSRegressor(n_components=2, random_state=0),
     BCRegressor(hidden_layer_sizes=(16,), learning_rate_init=1e-2, max_iter=50,
                 random_state=0),
+    PolynomialLSRegressor(alpha=1),
 ]
 # each estimator's own hyperparameter grid for GridSearchCV
 GRIDS = {
@@ -32,6 +34,7 @@ GRIDS = {
     "SEDSRegressor": {"n_components": [1, 2]},
     "LPVDSRegressor": {"n_components": [1, 2]},
     "BCRegressor": {"hidden_layer_sizes": [(8,), (16,)]},
+    "PolynomialLSRegressor": {"alpha": [1, 2]},
 }
 
 # A dynamical system maps positions to velocities of the same dimension, so
@@ -79,9 +82,13 @@ EXPECTED_FAILED_CHECKS = {
 EXPECTED_FAILED_CHECKS["check_regressors_train"] = _Y_SHAPE
 
 
+# estimators whose alpha is the integer half-degree of a polynomial
+_HALF_DEGREE_ALPHA = (PolynomialDSRegressor, PolynomialLSRegressor)
+
+
 def _expected_failed_checks(estimator):
     expected = dict(EXPECTED_FAILED_CHECKS)
-    if isinstance(estimator, PolynomialDSRegressor):
+    if isinstance(estimator, _HALF_DEGREE_ALPHA):
         expected["check_regressors_train"] = (
             _Y_SHAPE + "; it also sets alpha = 0.01, taking alpha for a penalty, "
             "while here alpha is the integer half-degree of the polynomial"
@@ -107,7 +114,7 @@ def test_expected_failures_fail_for_the_stated_reason(estimator):
     assert set(failed) == set(_expected_failed_checks(estimator))
     for name, exc in failed.items():
         text = f"{exc} {exc.__cause__ or ''} {exc.__context__ or ''}"
-        if name == "check_regressors_train" and isinstance(estimator, PolynomialDSRegressor):
+        if name == "check_regressors_train" and isinstance(estimator, _HALF_DEGREE_ALPHA):
             assert "'alpha' parameter" in text
         else:
             assert "same shape as X" in text, (name, text)

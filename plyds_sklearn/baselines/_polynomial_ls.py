@@ -1,0 +1,90 @@
+"""Unconstrained polynomial least squares: the PLYDS field without its proof."""
+
+from numbers import Integral
+
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.linear_model import LinearRegression
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import PolynomialFeatures
+
+from .._base import DynamicalSystemMixin
+from ..utils._sklearn import Interval, _fit_context
+
+__all__ = ["PolynomialLSRegressor"]
+
+
+class PolynomialLSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
+    """Polynomial velocity field fitted by plain least squares, with no stability.
+
+    The same monomials as :class:`~plyds_sklearn.PolynomialDSRegressor`
+    (degrees ``1..2*alpha``, no constant term, so the attractor is a fixed
+    point) in the same normalised coordinates, fitted without the Lyapunov
+    constraint: the ablation that shows what the certificate costs in
+    accuracy and buys in stability.
+
+    **It has no stability guarantee**: rollouts may run away or stop at a
+    spurious equilibrium. It has no ``certificate_``.
+
+    Parameters
+    ----------
+    alpha : int, default=3
+        Half-degree of the field (degree ``2*alpha``).
+    attractor : array-like of shape (n_dims,), default=None
+        Target (units of ``X``); ``None`` is the origin.
+
+    Attributes
+    ----------
+    model_ : Pipeline
+        ``PolynomialFeatures`` then ``LinearRegression`` in normalised
+        coordinates.
+    attractor_, scale_, max_demo_speed_, n_features_in_, feature_names_in_
+        As in :class:`~plyds_sklearn.PolynomialDSRegressor`.
+
+    See Also
+    --------
+    PolynomialDSRegressor : The same field with a proof of global stability.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plyds_sklearn.baselines import PolynomialLSRegressor
+    >>> X = np.random.default_rng(0).uniform(-1, 1, size=(200, 2))
+    >>> model = PolynomialLSRegressor(alpha=1).fit(X, -X + X**2)
+    >>> bool(np.allclose(model.predict(X), -X + X**2))
+    True
+    """
+
+    _parameter_constraints = {
+        "alpha": [Interval(Integral, 1, None, closed="left")],
+        "attractor": ["array-like", None],
+    }
+
+    def __init__(self, alpha=3, *, attractor=None):
+        self.alpha = alpha
+        self.attractor = attractor
+
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y, sample_weight=None):
+        """Fit the field by (weighted) least squares.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_dims)
+            Positions.
+        y : array-like of shape (n_samples, n_dims)
+            Velocities.
+        sample_weight : array-like of shape (n_samples,), default=None
+
+        Returns
+        -------
+        self : PolynomialLSRegressor
+        """
+        Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
+        self.model_ = make_pipeline(
+            PolynomialFeatures(2 * self.alpha, include_bias=False),
+            LinearRegression(fit_intercept=False),
+        ).fit(Z, Zdot, linearregression__sample_weight=weights)
+        return self
+
+    def _normalised_velocity(self, Z):
+        return self.model_.predict(Z)
