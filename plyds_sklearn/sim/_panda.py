@@ -85,8 +85,10 @@ class PandaArm:
         p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
         p.setGravity(0.0, 0.0, -9.81, physicsClientId=cid)
         p.setTimeStep(self.time_step, physicsClientId=cid)
-        # the floor, for the camera only: the arm works above it
-        p.loadURDF("plane.urdf", physicsClientId=cid)
+        # the floor, for the camera only: it collides with nothing, so a policy
+        # whose path dips below z = 0 is not stopped by it
+        floor = p.loadURDF("plane.urdf", physicsClientId=cid)
+        p.setCollisionFilterGroupMask(floor, -1, 0, 0, physicsClientId=cid)
         self._robot = p.loadURDF(
             "franka_panda/panda.urdf", useFixedBase=True, physicsClientId=cid,
         )

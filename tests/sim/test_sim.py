@@ -120,6 +120,14 @@ def test_velocity_command_is_tracked(arm):
     assert_allclose(moved, velocity, atol=5e-3)  # 1 s at that velocity
 
 
+def test_the_floor_does_not_stop_the_arm(arm):
+    # the floor is drawn for the camera only: a path below z = 0 is followed
+    arm.move_to([0.5, 0.0, 0.05])
+    for _ in range(240):
+        arm.step([0.0, 0.0, -0.1])
+    assert arm.end_effector_position()[2] < -0.03
+
+
 # -- demonstrations --------------------------------------------------------------
 def test_manipulation_demos_are_three_dimensional(pick_and_place):
     for task in manipulation_task_names():
