@@ -101,8 +101,9 @@ def joint_velocity_command(
     J_pinv = np.linalg.solve(JJt, J).T if damping > 0 else J.T @ np.linalg.pinv(JJt)
     qdot = J_pinv @ twist
     if rest is not None:
-        # projector onto the null space of J (of its damped pseudo-inverse)
-        null = np.eye(J.shape[1]) - J_pinv @ J
+        # the exact projector onto the null space of J (the damped inverse's
+        # would leak the posture pull into the task: an offset at the target)
+        null = np.eye(J.shape[1]) - np.linalg.pinv(J) @ J
         qdot = qdot + null @ (null_gain * (np.asarray(rest, dtype=float) - q))
     blocked = ((q <= lower + limit_margin) & (qdot < 0)) | (
         (q >= upper - limit_margin) & (qdot > 0)

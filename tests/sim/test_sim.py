@@ -64,6 +64,21 @@ def test_joint_command_realises_the_twist_and_respects_limits():
     assert blocked[2] <= 0.0
 
 
+def test_posture_pull_stays_in_the_null_space_with_damping():
+    # the damped inverse realises the twist slightly short, but the posture
+    # term must not move the end effector at all (else it fights the policy
+    # near the target and leaves a steady-state offset)
+    rng = np.random.default_rng(1)
+    J = rng.normal(size=(6, 7))
+    wide = np.full(7, 10.0)
+    kwargs = dict(lower=-wide, upper=wide, max_velocity=wide, damping=0.1)
+    twist = rng.normal(size=6) * 0.1
+    with_pull = joint_velocity_command(J, twist, np.zeros(7), rest=rng.normal(size=7),
+                                       **kwargs)
+    without = joint_velocity_command(J, twist, np.zeros(7), **kwargs)
+    assert_allclose(J @ with_pull, J @ without, atol=1e-12)
+
+
 def test_orientation_error_is_the_rotation_vector():
     angle = 0.3
     axis = np.array([1.0, 2.0, 2.0]) / 3.0
