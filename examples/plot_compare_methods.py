@@ -19,7 +19,9 @@ from plyds_sklearn.plotting import plot_field
 
 motion = load_lasa("GShape")
 train = motion.groups < 4
-X, y = motion.data[train], motion.target[train]
+# every 4th sample: the demonstrations are densely sampled, and the mixtures
+# and the network train 4 times faster on 1000 samples than on 4000
+X, y = motion.data[train][::4], motion.target[train][::4]
 models = {
     "PLYDS": PolynomialDSRegressor(alpha=3),
     "SEDS": SEDSRegressor(n_components=4, max_iter=150, random_state=0),

@@ -130,6 +130,15 @@ class QuadraticCertificate:
     decrease_rate : float
         ``-max(max_eigenvalues)``: ``Vdot(z) <= -decrease_rate |z|^2``.
     message : str
+
+    Examples
+    --------
+    >>> from plyds_sklearn import LPVDSRegressor
+    >>> from plyds_sklearn.datasets import load_lasa
+    >>> sine = load_lasa("Sine")
+    >>> model = LPVDSRegressor(n_components=3, random_state=0).fit(sine.data, sine.target)
+    >>> model.certificate_.verified, bool(model.certificate_.decrease_rate > 0)
+    (True, True)
     """
 
     verified: bool

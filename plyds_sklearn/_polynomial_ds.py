@@ -38,6 +38,15 @@ class PolynomialLyapunov:
         ``"data (beta=k)"`` (the data V-step of degree ``2k``, lifted to
         ``beta``), with ``"+refined"`` when alternating margin V-steps and
         f-steps lowered the loss further.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plyds_sklearn import PolynomialLyapunov
+    >>> V = PolynomialLyapunov(gram=np.eye(2) / 2, exponents=np.eye(2, dtype=int),
+    ...                        path="quadratic")
+    >>> V(np.array([[2.0, 0.0]])), V.gradient(np.array([[2.0, 0.0]]))
+    (array([2.]), array([[2., 0.]]))
     """
 
     gram: np.ndarray
@@ -45,11 +54,29 @@ class PolynomialLyapunov:
     path: str
 
     def __call__(self, Z):
-        """``V`` at normalised positions ``Z`` of shape (n_points, n_dims)."""
+        """``V`` at normalised positions.
+
+        Parameters
+        ----------
+        Z : ndarray of shape (n_points, n_dims)
+
+        Returns
+        -------
+        V : ndarray of shape (n_points,)
+        """
         return lyapunov_values(Z, self.exponents, self.gram)
 
     def gradient(self, Z):
-        """``grad V`` at normalised positions, shape (n_points, n_dims)."""
+        """``grad V`` at normalised positions.
+
+        Parameters
+        ----------
+        Z : ndarray of shape (n_points, n_dims)
+
+        Returns
+        -------
+        grad : ndarray of shape (n_points, n_dims)
+        """
         return lyapunov_gradients(Z, self.exponents, self.gram)
 
 
@@ -355,6 +382,11 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         ``V(x) = m(z)^T Q m(z)`` with ``z = (x - attractor_) / axis_scale_``;
         it is zero at the attractor and positive elsewhere.
 
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_dims)
+            Positions, in the units of the training data.
+
         Returns
         -------
         V : ndarray of shape (n_samples,)
@@ -367,6 +399,11 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
 
         ``Vdot(x) = grad_z V(z) . f(z)`` (per unit of the training data's
         time); the certificate proves it negative away from the attractor.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_dims)
+            Positions, in the units of the training data.
 
         Returns
         -------

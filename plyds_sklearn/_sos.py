@@ -219,6 +219,15 @@ class Certificate:
         Margin the program was solved with.
     message : str
         A sentence saying what passed or failed.
+
+    Examples
+    --------
+    >>> from plyds_sklearn import PolynomialDSRegressor
+    >>> from plyds_sklearn.datasets import load_lasa
+    >>> sine = load_lasa("Sine")
+    >>> cert = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target).certificate_
+    >>> cert.verified, bool(cert.gram_min_eigenvalue > 0), bool(cert.decrease_rate > 0)
+    (True, True, True)
     """
 
     verified: bool

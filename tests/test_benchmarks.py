@@ -71,3 +71,21 @@ def test_nested_grid_search_selects_inside_the_training_demos(lasa_benchmark, tm
                                 "--out", str(tmp_path), "--no-progress"]) == 0
     (row,) = csv.DictReader(open(tmp_path / "paper.csv"))
     assert row["status"] == "ok" and row["certified"] == "True"
+
+
+def test_quick_manipulation_protocol_runs_policies_on_the_arm(lasa_benchmark, tmp_path):
+    pytest.importorskip("pybullet")
+    import benchmarks.manipulation
+
+    assert benchmarks.manipulation.main(
+        ["--quick", "--tasks", "pick_and_place", "--methods", "PLYDS", "LPV-DS",
+         "--out", str(tmp_path), "--no-plot"]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "manipulation.csv")))
+    assert {r["method"] for r in rows} == {"PLYDS", "LPV-DS"}
+    assert all(r["status"] == "ok" and r["certified"] == "True" for r in rows)
+    for row in rows:  # the arm ran each policy, plain and pushed
+        assert 0.0 <= float(row["arm_reached"]) <= 1.0
+        assert float(row["arm_final_error_mm"]) >= 0.0
+        assert float(row["pushed_max_final_error_mm"]) >= 0.0
+    table = (tmp_path / "manipulation.md").read_text()
+    assert "| pick_and_place | PLYDS |" in table and "On the arm" in table

@@ -69,6 +69,14 @@ def dtw_distance(path, reference, *, max_points=200):
     -------
     distance : float
         Sum of matched point distances (units of the positions).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plyds_sklearn.metrics import dtw_distance
+    >>> line = np.column_stack([np.linspace(0, 1, 50), np.zeros(50)])
+    >>> dtw_distance(line, line), round(dtw_distance(line + [0, 0.1], line), 6)
+    (0.0, 5.0)
     """
     import similaritymeasures
 
@@ -100,6 +108,16 @@ def swept_error_area(path, reference):
     -------
     area : float
         Units of the positions squared.
+
+    Examples
+    --------
+    A path 1 above a straight demonstration of length 2 sweeps an area of 2:
+
+    >>> import numpy as np
+    >>> from plyds_sklearn.metrics import swept_error_area
+    >>> reference = np.column_stack([np.linspace(0, 2, 11), np.zeros(11)])
+    >>> round(swept_error_area(reference + [0, 1], reference), 10)
+    2.0
     """
     path = np.asarray(path, dtype=float)
     reference = np.asarray(reference, dtype=float)
@@ -123,6 +141,12 @@ def final_point_error(paths, target):
     Returns
     -------
     errors : ndarray of shape (n_paths,)
+
+    Examples
+    --------
+    >>> from plyds_sklearn.metrics import final_point_error
+    >>> final_point_error([[[5.0, 5.0], [3.0, 4.0]]], [0.0, 0.0])
+    array([5.])
     """
     paths = np.asarray(paths, dtype=float)
     return np.linalg.norm(paths[:, -1] - np.asarray(target, dtype=float), axis=1)
@@ -147,6 +171,17 @@ def reproduction_errors(estimator, demos, *, dt, max_points=200):
     -------
     errors : dict of ndarray of shape (n_demos,)
         ``"dtw"``, ``"sea"`` and ``"final_error"``.
+
+    Examples
+    --------
+    >>> from plyds_sklearn import PolynomialDSRegressor
+    >>> from plyds_sklearn.datasets import load_lasa
+    >>> from plyds_sklearn.metrics import reproduction_errors
+    >>> sine = load_lasa("Sine")
+    >>> model = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target)
+    >>> errors = reproduction_errors(model, [d.pos for d in sine.demos], dt=sine.dt)
+    >>> sorted(errors), errors["dtw"].shape
+    (['dtw', 'final_error', 'sea'], (7,))
     """
     check_is_fitted(estimator)
     out = {"dtw": [], "sea": [], "final_error": []}
@@ -187,6 +222,16 @@ def stability_rate(estimator, X, *, factor=3.0, n_starts=200, duration=None, dt=
     Returns
     -------
     rate : float in [0, 1]
+
+    Examples
+    --------
+    >>> from plyds_sklearn import PolynomialDSRegressor
+    >>> from plyds_sklearn.datasets import load_lasa
+    >>> from plyds_sklearn.metrics import stability_rate
+    >>> sine = load_lasa("Sine")
+    >>> model = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target)
+    >>> stability_rate(model, sine.data, n_starts=20, random_state=0)
+    1.0
     """
     check_is_fitted(estimator)
     X = np.asarray(X, dtype=float)
@@ -223,6 +268,19 @@ def make_rollout_scorer(metric, *, dt, max_points=200):
     Returns
     -------
     scorer : callable ``scorer(estimator, X, y) -> float``
+
+    Examples
+    --------
+    >>> from sklearn.model_selection import GroupKFold, cross_val_score
+    >>> from plyds_sklearn import PolynomialDSRegressor
+    >>> from plyds_sklearn.datasets import load_lasa
+    >>> from plyds_sklearn.metrics import make_rollout_scorer
+    >>> sine = load_lasa("Sine", n_demos=3)
+    >>> scores = cross_val_score(PolynomialDSRegressor(alpha=2), sine.data, sine.target,
+    ...                          groups=sine.groups, cv=GroupKFold(3),
+    ...                          scoring=make_rollout_scorer("final_error", dt=sine.dt))
+    >>> bool(all(scores > -1.0))  # every held-out rollout ends within 1 mm
+    True
     """
     if metric not in ("dtw", "sea", "final_error"):
         raise ValueError(f"metric must be 'dtw', 'sea' or 'final_error'; got {metric!r}.")
@@ -251,6 +309,16 @@ def make_stability_scorer(*, factor=3.0, n_starts=200, random_state=0):
     Returns
     -------
     scorer : callable ``scorer(estimator, X, y) -> float`` (higher is better)
+
+    Examples
+    --------
+    >>> from plyds_sklearn import PolynomialDSRegressor
+    >>> from plyds_sklearn.datasets import load_lasa
+    >>> from plyds_sklearn.metrics import make_stability_scorer
+    >>> sine = load_lasa("Sine")
+    >>> model = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target)
+    >>> make_stability_scorer(n_starts=20)(model, sine.data)
+    1.0
     """
 
     def scorer(estimator, X, y=None):

@@ -28,8 +28,18 @@ def plot_arm_paths(rollouts, demos=None, *, ax=None, title=None):
 
     Examples
     --------
+    >>> from plyds_sklearn import PolynomialDSRegressor
+    >>> from plyds_sklearn.datasets import load_lasa
     >>> from plyds_sklearn.plotting import plot_arm_paths
-    >>> ax = plot_arm_paths(rollouts, [d.pos for d in data.demos])  # doctest: +SKIP
+    >>> from plyds_sklearn.sim import PandaArm, TaskSpaceMap, run_policy
+    >>> sine = load_lasa("Sine")
+    >>> policy = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target)
+    >>> with PandaArm() as arm:
+    ...     rollouts = [run_policy(policy, d.pos[0], arm=arm, task_map=TaskSpaceMap.lasa(),
+    ...                            duration=6.0) for d in sine.demos[:2]]
+    >>> ax = plot_arm_paths(rollouts, [d.pos for d in sine.demos], title="Sine on the arm")
+    >>> len(ax.get_lines())  # 7 demonstrations, 2 paths and their starts, the target
+    12
     """
     plt = import_optional("matplotlib.pyplot", extra="plot", caller="plot_arm_paths")
     rollouts = list(rollouts)
@@ -44,14 +54,15 @@ def plot_arm_paths(rollouts, demos=None, *, ax=None, title=None):
     for i, demo in enumerate(demos or []):
         ax.plot(*np.asarray(demo).T, color="0.6", lw=1.5,
                 label="demonstrations" if i == 0 else None)
+    push_label = "push"  # on the first push drawn, whichever rollout has it
     for i, result in enumerate(rollouts):
         path = result.policy_position
         ax.plot(*path.T, color="C0", lw=1.5, label="arm (end effector)" if i == 0 else None)
         ax.plot(*path[0][:, None], "o", color="C0", ms=4)
         for push in result.pushes:
             k = np.searchsorted(result.time, push.time)
-            ax.plot(*path[k][:, None], "x", color="C3", ms=8, mew=2,
-                    label="push" if i == 0 else None)
+            ax.plot(*path[k][:, None], "x", color="C3", ms=8, mew=2, label=push_label)
+            push_label = None
     ax.plot(*np.zeros((n_dims, 1)), "*", color="k", ms=12, label="target")
     units = ["x1", "x2", "x3"]
     for axis, name in zip("xyz"[:n_dims], units):

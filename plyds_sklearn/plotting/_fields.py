@@ -50,6 +50,17 @@ def plot_field(
     Returns
     -------
     ax : matplotlib Axes
+
+    Examples
+    --------
+    >>> from plyds_sklearn import PolynomialDSRegressor
+    >>> from plyds_sklearn.datasets import load_lasa
+    >>> from plyds_sklearn.plotting import plot_field
+    >>> sine = load_lasa("Sine")
+    >>> model = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target)
+    >>> ax = plot_field(model, [d.pos for d in sine.demos], grid_size=20, title="Sine")
+    >>> ax.get_title()
+    'Sine'
     """
     plt = import_optional("matplotlib.pyplot", extra="plot", caller="plot_field")
     check_is_fitted(estimator)

@@ -62,10 +62,12 @@ class PandaArm:
     Examples
     --------
     >>> from plyds_sklearn.sim import PandaArm
-    >>> with PandaArm() as arm:  # doctest: +SKIP
-    ...     arm.move_to([0.5, 0.0, 0.3])
-    ...     arm.end_effector_position().round(3)
-    array([0.5, 0. , 0.3])
+    >>> import numpy as np
+    >>> with PandaArm() as arm:
+    ...     error = arm.move_to([0.5, 0.0, 0.3])
+    ...     position = arm.end_effector_position()
+    >>> bool(error < 1e-5), bool(np.allclose(position, [0.5, 0.0, 0.3], atol=1e-5))
+    (True, True)
     """
 
     def __init__(self, *, time_step=1.0 / 240.0, orientation_gain=5.0, damping=0.02,
@@ -123,38 +125,74 @@ class PandaArm:
 
     # -- state ---------------------------------------------------------------
     def joint_positions(self):
-        """Positions (rad) of the seven arm joints."""
+        """Positions of the seven arm joints.
+
+        Returns
+        -------
+        q : ndarray of shape (7,)
+            Joint angles (rad).
+        """
         states = self._p.getJointStates(self._robot, range(_N_ARM_JOINTS),
                                         physicsClientId=self._client)
         return np.array([s[0] for s in states])
 
     def joint_velocities(self):
-        """Velocities (rad/s) of the seven arm joints."""
+        """Velocities of the seven arm joints.
+
+        Returns
+        -------
+        qdot : ndarray of shape (7,)
+            Joint velocities (rad/s).
+        """
         states = self._p.getJointStates(self._robot, range(_N_ARM_JOINTS),
                                         physicsClientId=self._client)
         return np.array([s[1] for s in states])
 
     def end_effector_position(self):
-        """Position (m) of the end effector in the world (base) frame."""
+        """Position of the end effector.
+
+        Returns
+        -------
+        position : ndarray of shape (3,)
+            World (base) frame, m.
+        """
         state = self._p.getLinkState(self._robot, _EE_LINK, computeForwardKinematics=1,
                                      physicsClientId=self._client)
         return np.asarray(state[4])
 
     def end_effector_velocity(self):
-        """Linear velocity (m/s) of the end effector."""
+        """Linear velocity of the end effector.
+
+        Returns
+        -------
+        velocity : ndarray of shape (3,)
+            World frame, m/s.
+        """
         state = self._p.getLinkState(self._robot, _EE_LINK, computeLinkVelocity=1,
                                      computeForwardKinematics=1,
                                      physicsClientId=self._client)
         return np.asarray(state[6])
 
     def end_effector_orientation(self):
-        """Orientation of the end effector (quaternion x, y, z, w)."""
+        """Orientation of the end effector.
+
+        Returns
+        -------
+        quaternion : ndarray of shape (4,)
+            ``(x, y, z, w)``, world frame.
+        """
         state = self._p.getLinkState(self._robot, _EE_LINK, computeForwardKinematics=1,
                                      physicsClientId=self._client)
         return np.asarray(state[5])
 
     def reset_joints(self, q):
-        """Set the arm's joints to ``q`` at rest (no physics) and hold the fingers."""
+        """Set the arm's joints to ``q`` at rest (no physics) and hold the fingers.
+
+        Parameters
+        ----------
+        q : array-like of shape (7,)
+            Joint angles (rad).
+        """
         q = np.asarray(q, dtype=float)
         for j in range(_N_ARM_JOINTS):
             self._p.resetJointState(self._robot, j, q[j], 0.0, physicsClientId=self._client)

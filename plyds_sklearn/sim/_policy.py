@@ -71,7 +71,17 @@ class Push:
         return np.asarray(self.displacement) / self.duration
 
     def active(self, t):
-        """Whether the push acts at time ``t``."""
+        """Whether the push acts at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s) since the start of the rollout.
+
+        Returns
+        -------
+        active : bool
+        """
         return self.time <= t < self.time + self.duration
 
 
@@ -105,6 +115,20 @@ class ArmRollout:
         First time after the last push ends (after 0 with no pushes) from
         which the end effector stays within ``tol`` of the target until the
         end; ``nan`` if it never settles.
+
+    Examples
+    --------
+    >>> from plyds_sklearn import PolynomialDSRegressor
+    >>> from plyds_sklearn.datasets import load_lasa
+    >>> from plyds_sklearn.sim import PandaArm, Push, TaskSpaceMap, run_policy
+    >>> sine = load_lasa("Sine")
+    >>> policy = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target)
+    >>> with PandaArm() as arm:
+    ...     result = run_policy(policy, sine.demos[0].pos[0], arm=arm,
+    ...                         task_map=TaskSpaceMap.lasa(), duration=8.0,
+    ...                         pushes=[Push(time=1.0, displacement=(0, 0, 0.1))])
+    >>> result.recovered, result.position.shape
+    (True, (1921, 3))
     """
 
     time: np.ndarray
@@ -205,10 +229,10 @@ def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
     >>> from plyds_sklearn.sim import PandaArm, TaskSpaceMap, run_policy
     >>> sine = load_lasa("Sine")
     >>> policy = PolynomialDSRegressor().fit(sine.data, sine.target)
-    >>> with PandaArm() as arm:  # doctest: +SKIP
+    >>> with PandaArm() as arm:
     ...     result = run_policy(policy, sine.demos[0].pos[0], arm=arm,
     ...                         task_map=TaskSpaceMap.lasa())
-    >>> result.reached, result.final_error < 0.01  # doctest: +SKIP
+    >>> result.reached, result.final_error < 0.01
     (True, True)
     """
     if not isinstance(task_map, TaskSpaceMap):

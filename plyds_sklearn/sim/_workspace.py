@@ -74,18 +74,50 @@ class TaskSpaceMap:
         return self.basis.shape[0]
 
     def to_world(self, Z):
-        """World positions (m) of policy positions ``Z`` of shape (n, n_dims)."""
+        """World positions of policy positions.
+
+        Parameters
+        ----------
+        Z : array-like of shape (n_points, n_dims)
+            Policy positions (policy units, e.g. mm).
+
+        Returns
+        -------
+        W : ndarray of shape (n_points, 3)
+            World positions (m).
+        """
         return self.origin + self.scale * np.atleast_2d(Z) @ self.basis
 
     def to_policy(self, W):
-        """Policy coordinates of world positions ``W`` of shape (n, 3).
+        """Policy coordinates of world positions.
 
         Components off the policy's plane (for a 2-D map) are dropped.
+
+        Parameters
+        ----------
+        W : array-like of shape (n_points, 3)
+            World positions (m).
+
+        Returns
+        -------
+        Z : ndarray of shape (n_points, n_dims)
+            Policy positions (policy units).
         """
         return (np.atleast_2d(W) - self.origin) @ self.basis.T / self.scale
 
     def velocity_to_world(self, Zdot):
-        """World velocities (m/s) of policy velocities of shape (n, n_dims)."""
+        """World velocities of policy velocities.
+
+        Parameters
+        ----------
+        Zdot : array-like of shape (n_points, n_dims)
+            Policy velocities (policy units per second).
+
+        Returns
+        -------
+        V : ndarray of shape (n_points, 3)
+            World velocities (m/s).
+        """
         return self.scale * np.atleast_2d(Zdot) @ self.basis
 
     def __repr__(self):
