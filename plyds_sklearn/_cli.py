@@ -216,8 +216,9 @@ def _run_simulate(args, out=None):
           f"{paper_mse(data.target[~train], model.predict(data.data[~train])):.3f} "
           "(mm/s)^2", file=out)
 
-    pushes = ([Push(time=1.5, displacement=0.08 * task_map.basis[0] if
-                    task_map.n_dims == 2 else (0.0, 0.08, 0.0))] if args.push else [])
+    # 8 cm along the world y axis: sideways for the 3-D tasks, and within the
+    # LASA plane (whose first axis is y)
+    pushes = [Push(time=1.5, displacement=(0.0, 0.08, 0.0))] if args.push else []
     rollouts = []
     with PandaArm() as arm:
         for i in range(n_train, n_demos):
