@@ -11,15 +11,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._base import DynamicalSystemMixin
+from .._base import _ROLLOUT_SPEED_FACTOR, DynamicalSystemMixin
 from .._rollout import speed_limited
 from ._workspace import TaskSpaceMap
 
 __all__ = ["Push", "ArmRollout", "run_policy"]
 
-# the rollout caps commanded speed at this multiple of the fastest demonstrated
-# speed, as DynamicalSystemMixin.rollout does
-_SPEED_FACTOR = 2.0
 # gain (1/s) holding a 2-D policy's end effector on its plane
 _PLANE_GAIN = 5.0
 
@@ -250,7 +247,7 @@ def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
             raise TypeError(f"pushes must be Push objects; got {type(push).__name__}.")
     if max_speed is None:
         demo_speed = getattr(estimator, "max_demo_speed_", None)
-        max_speed = np.inf if demo_speed is None else _SPEED_FACTOR * demo_speed
+        max_speed = np.inf if demo_speed is None else _ROLLOUT_SPEED_FACTOR * demo_speed
 
     velocity_of = _velocity_function(estimator, start)
     arm.move_to(task_map.to_world(start)[0])
