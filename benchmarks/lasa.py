@@ -6,19 +6,23 @@ Run from the repository root::
         [--n-splits N] [--n-jobs J] [--backend loky|dask] [--scheduler ADDRESS]
         [--select fixed|grid] [--quick] [--out results/]
 
-Experiments (DESIGN, section 4):
+Experiments (DESIGN, section 4); every one reports, besides its velocity
+errors, the rollouts from the held-out demonstrations' starts (twice their
+duration, one set of rollouts per fit): relative DTW (``test_rdtw``, mean
+matched distance over path length), the paper's time-aligned rollout MSE,
+DTW, SEA and the final distance to the target:
 
 - ``paper``: the paper's 8 motions, random train/test splits of whole
   demonstrations (``GroupShuffleSplit``), velocity MSE ``1/(2N) sum |e|^2``
   mean +- std and fit time;
 - ``ds-opt``: the 26 single-pattern motions, demonstrations 1-4 train and
-  5-7 test, raw units: velocity RMSE, e_dot, DTW and SEA of rollouts from the
-  held-out starts, stability rate, fit time;
+  5-7 test, raw units: velocity RMSE, e_dot, rollout errors, stability
+  rate, fit time;
 - ``one-demo``: sample efficiency, one demonstration for training
   (``LeaveOneGroupOut`` reversed: train on one, test on the six others);
-- ``degree``: PLYDS with alpha in {2, 3, 4};
+- ``degree``: PLYDS with alpha in {2, 3, 4, 5};
 - ``ablation``: unconstrained polynomial least squares against certified
-  PLYDS (stability rate, streamline plots);
+  PLYDS, same monomials (stability rate, streamline plots);
 - ``lyapunov``: PLYDS with beta in {1, 2, 3};
 - ``noise``: uniform additive noise on the training positions;
 - ``size``: fit time against the number of training samples.
@@ -51,6 +55,7 @@ from plyds_sklearn import (
     BCRegressor,
     LPVDSRegressor,
     PolynomialDSRegressor,
+    PolynomialDSRegressorCV,
     PolynomialLSRegressor,
     SEDSRegressor,
 )
@@ -65,19 +70,25 @@ from plyds_sklearn.metrics import (
 
 PAPER_MOTIONS = ["GShape", "PShape", "Sine", "Worm", "Angle", "CShape", "NShape",
                  "DoubleBendedLine"]
+METHODS = ["PLYDS", "PLYDS-CV", "SEDS", "LPV-DS", "BC"]
+# the summaries give each method's geometric-mean ratio to this one
+REFERENCE_METHOD = "LPV-DS"
 EXPERIMENTS = ["paper", "ds-opt", "one-demo", "degree", "ablation", "lyapunov", "noise",
                "size"]
 
 
-def make_methods(quick, select, grid_methods=("PLYDS",)):
+def make_methods(quick, select, grid_methods=()):
     """The estimators to compare; those in ``grid_methods`` wrapped in a nested
     GridSearchCV (GroupKFold over the training demonstrations) when ``select``
-    is ``"grid"``. SEDS and LPV-DS choose their number of components by BIC.
+    is ``"grid"``. SEDS and LPV-DS choose their number of components by BIC;
+    PLYDS-CV chooses its degree and smoothing by its own GroupKFold over the
+    training demonstrations (segments of one with a single demonstration).
     """
     bc_size = (64, 64) if quick else (256, 256)
     methods = {
-        "PLYDS": (PolynomialDSRegressor(alpha=3, beta=1),
-                  {"alpha": [2, 3], "lambda2": [0.0, 1e-4, 1e-3]}),
+        "PLYDS": (PolynomialDSRegressor(), None),
+        "PLYDS-CV": (PolynomialDSRegressorCV(alphas=(3, 4), smoothings=(1e-5, 1e-4))
+                     if quick else PolynomialDSRegressorCV(), None),
         "SEDS": (SEDSRegressor(max_iter=100 if quick else 500, random_state=0),
                  {"n_components": [3, 5]}),
         "LPV-DS": (LPVDSRegressor(random_state=0), {"n_components": [3, 5, 7]}),
@@ -119,16 +130,24 @@ class TrainingNoise(BaseEstimator):
         return getattr(fitted, name)
 
 
-def _scoring(rollouts, stability_starts, dt):
+def _scoring(stability_starts, dt):
+    """Velocity errors, and rollout errors from the held-out demonstrations'
+    starts (one set of rollouts for twice each one's duration)."""
     scoring = {"mse": paper_mse_scorer, "rmse": velocity_rmse_scorer,
                "e_dot": velocity_cosine_scorer}
-    if rollouts:
-        scoring.update(dtw=make_rollout_scorer("dtw", dt=dt),
-                       sea=make_rollout_scorer("sea", dt=dt),
-                       final_error=make_rollout_scorer("final_error", dt=dt))
+    scoring.update({name: make_rollout_scorer(metric, dt=dt) for name, metric in (
+        ("rdtw", "relative_dtw"), ("rollout_mse", "mse"), ("dtw", "dtw"), ("sea", "sea"),
+        ("final_error", "final_error"))})
     if stability_starts:
         scoring["stability_rate"] = make_stability_scorer(n_starts=stability_starts)
     return scoring
+
+
+def _takes_groups(estimator):
+    # searches over demonstrations are given the demonstration labels
+    if isinstance(estimator, TrainingNoise):
+        estimator = estimator.estimator
+    return isinstance(estimator, (GridSearchCV, PolynomialDSRegressorCV))
 
 
 def _certified(model):
@@ -138,14 +157,15 @@ def _certified(model):
     return "none" if cert is None else str(bool(cert.verified))
 
 
-def evaluate(experiment, method, estimator, motion_name, splits, *, rollouts=False,
-             stability_starts=0, noise=0.0):
+def evaluate(experiment, method, estimator, motion_name, splits, *, stability_starts=0,
+             noise=0.0):
     """``cross_validate`` one method on one motion over splits of whole demonstrations.
 
     ``splits`` lists (train demonstrations, test demonstrations); the
     returned rows (one per split) carry the fit and score times of
-    ``cross_validate``, the velocity errors (and rollout errors and the
-    stability rate when asked) and whether each fit is certified.
+    ``cross_validate``, the velocity and rollout errors on the held-out
+    demonstrations (and the stability rate when asked) and whether each fit
+    is certified.
     """
     motion = load_lasa(motion_name)
     X, y, groups = motion.data, motion.target, motion.groups
@@ -157,9 +177,9 @@ def evaluate(experiment, method, estimator, motion_name, splits, *, rollouts=Fal
         warnings.simplefilter("ignore")  # convergence and fit-failure warnings
         result = cross_validate(
             estimator, X, y, groups=groups, cv=cv,
-            scoring=_scoring(rollouts, stability_starts, motion.dt),
-            return_train_score=not rollouts, return_estimator=True, error_score=np.nan,
-            params={"groups": groups} if isinstance(estimator, GridSearchCV) else None,
+            scoring=_scoring(stability_starts, motion.dt),
+            return_estimator=True, error_score=np.nan,
+            params={"groups": groups} if _takes_groups(estimator) else None,
         )
     rows = []
     for i, (train_idx, _) in enumerate(cv):
@@ -200,8 +220,7 @@ def plan(args):
         splits = [(demos[tr], demos[te]) for tr, te in splitter.split(demos, groups=demos)]
     elif experiment == "ds-opt":
         splits = ds_opt_split
-        variants = [(n, e, {"rollouts": True, "stability_starts": stability})
-                    for n, e, _ in variants]
+        variants = [(n, e, {"stability_starts": stability}) for n, e, _ in variants]
     elif experiment == "one-demo":
         n_splits = args.n_splits or (1 if quick else 7)
         splits = [([d], np.delete(demos, d)) for d in range(n_splits)]
@@ -211,14 +230,14 @@ def plan(args):
         splits = ds_opt_split
         if experiment == "degree":
             variants = [(f"PLYDS alpha={a}", PolynomialDSRegressor(alpha=a), {})
-                        for a in (2, 3, 4)]
+                        for a in (2, 3, 4, 5)]
         elif experiment == "lyapunov":
-            variants = [(f"PLYDS beta={b}", PolynomialDSRegressor(alpha=3, beta=b), {})
+            variants = [(f"PLYDS beta={b}", PolynomialDSRegressor(beta=b), {})
                         for b in (1, 2, 3)]
         elif experiment == "ablation":
             variants = [(name, est, {"stability_starts": stability}) for name, est in (
-                ("least squares (alpha=3)", PolynomialLSRegressor(alpha=3)),
-                ("PLYDS (alpha=3)", PolynomialDSRegressor(alpha=3)))]
+                ("least squares (alpha=4)", PolynomialLSRegressor(alpha=4)),
+                ("PLYDS (alpha=4)", PolynomialDSRegressor(alpha=4)))]
         elif experiment == "noise":
             variants = [(f"{name} noise={level}", est, {"noise": level})
                         for level in (0.0, 1.0, 2.0, 5.0) for name, est in chosen.items()]
@@ -298,29 +317,53 @@ def summarise(rows, metrics):
             rank = order.index(method) + 1 if method in order else "-"
             lines.append(f"| {motion} | {method} | {fits} | " + " | ".join(cells)
                          + f" | {rank} | {certified} |")
+    reference = REFERENCE_METHOD if REFERENCE_METHOD in methods else None
+    ratio_metrics = [m for m in dict.fromkeys([metrics[0], "test_rdtw"]) if m in metrics
+                     and not m.endswith(("stability_rate", "fit_time"))] if reference else []
+    ratio_header = "".join(f" geo-mean ratio to {reference} on {m} |" for m in ratio_metrics)
     lines += ["", f"| method | fits | motions won on {metrics[0]} | "
-              + " | ".join(f"mean {m}" for m in metrics) + " |",
-              "|---|---|---|" + "---|" * len(metrics)]
+              + " | ".join(f"mean {m}" for m in metrics) + " |" + ratio_header,
+              "|---|---|---|" + "---|" * (len(metrics) + len(ratio_metrics))]
     for method in methods:
         group = [r for r in rows if r["method"] == method]
         ok = [r for r in group if r["status"] == "ok"]
         cells = [f"{_mean(group, m).mean():.3g}" if _mean(group, m).size else "-"
                  for m in metrics]
+        cells += [_ratio_cell(rows, method, reference, m, motions) for m in ratio_metrics]
         lines.append(f"| {method} | {len(ok)}/{len(group)} | {wins[method]} | "
                      + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
+def _ratio_cell(rows, method, reference, metric, motions):
+    """Geometric mean over motions of (method's mean / reference's mean), with
+    the largest ratio and its motion."""
+    ratios = {}
+    for motion in motions:
+        ours = _mean([r for r in rows if r["method"] == method and r["motion"] == motion],
+                     metric)
+        theirs = _mean([r for r in rows if r["method"] == reference
+                        and r["motion"] == motion], metric)
+        if ours.size and theirs.size and theirs.mean() > 0:
+            ratios[motion] = ours.mean() / theirs.mean()
+    if not ratios:
+        return "-"
+    worst = max(ratios, key=ratios.get)
+    geo = np.exp(np.mean(np.log(list(ratios.values()))))
+    return f"{geo:.3g} (max {ratios[worst]:.3g}, {worst})"
+
+
 METRICS = {
-    "paper": ["test_mse", "train_mse", "fit_time"],
-    "ds-opt": ["test_rmse", "test_e_dot", "test_dtw", "test_sea", "test_stability_rate",
-               "fit_time"],
-    "one-demo": ["test_mse", "test_rmse", "fit_time"],
-    "degree": ["test_mse", "train_mse", "fit_time"],
-    "lyapunov": ["test_mse", "train_mse", "fit_time"],
-    "ablation": ["test_mse", "test_stability_rate", "fit_time"],
-    "noise": ["test_mse", "fit_time"],
-    "size": ["fit_time", "test_mse"],
+    "paper": ["test_mse", "test_rdtw", "test_rollout_mse", "test_final_error", "fit_time"],
+    "ds-opt": ["test_rmse", "test_e_dot", "test_rdtw", "test_dtw", "test_sea",
+               "test_final_error", "test_stability_rate", "fit_time"],
+    "one-demo": ["test_mse", "test_rdtw", "test_rollout_mse", "test_final_error",
+                 "fit_time"],
+    "degree": ["test_mse", "test_rdtw", "fit_time"],
+    "lyapunov": ["test_mse", "test_rdtw", "fit_time"],
+    "ablation": ["test_mse", "test_rdtw", "test_stability_rate", "fit_time"],
+    "noise": ["test_mse", "test_rdtw", "fit_time"],
+    "size": ["fit_time", "test_mse", "test_rdtw"],
 }
 
 
@@ -395,7 +438,7 @@ def plot_results(rows, experiment, out, quick):
             fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
             for ax, model, title in zip(
                 axes,
-                (PolynomialLSRegressor(alpha=3), PolynomialDSRegressor(alpha=3)),
+                (PolynomialLSRegressor(alpha=4), PolynomialDSRegressor(alpha=4)),
                 ("unconstrained least squares", "certified PLYDS"),
             ):
                 model.fit(data.data, data.target)
@@ -415,8 +458,7 @@ def main(argv=None):
         prog="python -m benchmarks.lasa", description=__doc__.splitlines()[0]
     )
     parser.add_argument("experiment", choices=EXPERIMENTS)
-    parser.add_argument("--methods", nargs="+", default=["PLYDS", "SEDS", "LPV-DS", "BC"],
-                        choices=["PLYDS", "SEDS", "LPV-DS", "BC"])
+    parser.add_argument("--methods", nargs="+", default=METHODS, choices=METHODS)
     parser.add_argument("--motions", nargs="+", default=None)
     parser.add_argument("--n-splits", type=int, default=None)
     parser.add_argument("--n-jobs", type=int, default=1)
@@ -426,10 +468,11 @@ def main(argv=None):
     parser.add_argument("--select", choices=["fixed", "grid"], default="fixed",
                         help="fixed hyperparameters (BIC for mixtures) or a nested "
                              "GridSearchCV with GroupKFold over the training demos")
-    parser.add_argument("--grid-methods", nargs="+", default=["PLYDS"],
-                        choices=["PLYDS", "SEDS", "LPV-DS"],
-                        help="methods tuned by the nested search with --select grid "
-                             "(PLYDS: alpha in {2, 3} x lambda2 in {0, 1e-4, 1e-3})")
+    parser.add_argument("--grid-methods", nargs="+", default=["SEDS", "LPV-DS"],
+                        choices=["SEDS", "LPV-DS"],
+                        help="methods tuned by a nested GridSearchCV over their number "
+                             "of components with --select grid (PLYDS-CV is its own "
+                             "search)")
     parser.add_argument("--quick", action="store_true",
                         help="few motions and splits, small models: a smoke test")
     parser.add_argument("--out", type=Path, default=Path("results"))

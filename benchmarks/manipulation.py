@@ -4,14 +4,18 @@ For each task (prolonged sine, root parabola, pick and place), 50
 demonstrations are recorded on the simulated Franka Panda
 (:func:`plyds_sklearn.datasets.make_manipulation_demos`). Each method is
 scored by ``cross_validate`` over random splits of whole demonstrations
-(``GroupShuffleSplit``, 70 % train): held-out velocity MSE
-``1/(2N) sum |error|^2`` and fit time, mean +- std over splits. PLYDS chooses
-``alpha`` and ``lambda2`` by a nested ``GridSearchCV`` (``GroupKFold(3)`` over
-the training demonstrations); SEDS and LPV-DS their components by BIC. The
-policies fitted on the first split are then executed on the arm, closed loop,
-from held-out demonstration starts: final distance to the target, whether it
-came within 1 cm, the DTW distance of the end-effector path to the
-demonstration, and the same after a push.
+(``GroupShuffleSplit``, 70 % train), mean +- std over splits: the paper's
+Table 1 metric, the rollout reproduction MSE (the policy rolled out from
+each held-out demonstration's start and compared with it point by point in
+time, :func:`plyds_sklearn.metrics.rollout_mse`), the held-out velocity MSE
+``1/(2N) sum |error|^2``, the rollouts' relative DTW and final error, and the
+fit time. PLYDS runs with its defaults, PLYDS-CV chooses its degree and
+smoothing by its own ``GroupKFold`` over the training demonstrations, SEDS
+and LPV-DS their components by BIC. The policies fitted on the first split
+are then executed on the arm, closed loop, from held-out demonstration
+starts: the rollout MSE of the end-effector path against the demonstration
+(time-aligned), final distance to the target, whether it came within 1 cm,
+the DTW distance, and the same after a push.
 
 Run from the repository root::
 
@@ -25,27 +29,33 @@ from time import perf_counter
 
 import numpy as np
 from joblib import Parallel, delayed
-from sklearn.model_selection import GridSearchCV, GroupKFold, GroupShuffleSplit, cross_validate
+from sklearn.model_selection import GroupShuffleSplit, cross_validate
 
 from plyds_sklearn.datasets import make_manipulation_demos, manipulation_task_names
-from plyds_sklearn.metrics import dtw_distance, paper_mse_scorer
+from plyds_sklearn.metrics import (
+    dtw_distance,
+    make_rollout_scorer,
+    paper_mse_scorer,
+    rollout_mse,
+)
 
-from .lasa import _certified, make_methods, summarise, write_csv
+from .lasa import METHODS, _certified, _takes_groups, make_methods, summarise, write_csv
 
-METHODS = ["PLYDS", "SEDS", "LPV-DS", "BC"]
-# a degree-6 field in 3-D overfits off the thin tube of demonstrations without
-# ridge (held-out MSE 1e6-1e7 at lambda2 = 0), so the grid reaches further
-PLYDS_GRID = {"alpha": [2, 3], "lambda2": [1e-4, 1e-3, 1e-2]}
 PUSH = (0.0, 0.08, 0.0)  # 8 cm sideways, after 2 s
 
 
 def make_estimators(quick):
-    methods = make_methods(quick, "fixed")
-    methods["PLYDS"] = GridSearchCV(
-        methods["PLYDS"], {"alpha": [2], "lambda2": [1e-3, 1e-2]} if quick else PLYDS_GRID,
-        cv=GroupKFold(n_splits=3), scoring=paper_mse_scorer,
-    )
-    return methods
+    """The methods of :func:`benchmarks.lasa.make_methods`: PLYDS with its
+    defaults, PLYDS-CV with its own search over the training demonstrations,
+    SEDS and LPV-DS by BIC, BC."""
+    return make_methods(quick, "fixed")
+
+
+def _time_aligned(times, path, demo):
+    # the arm's path at the demonstration's sample times (from its start)
+    t = demo.t - demo.t[0]
+    t = t[t <= times[-1]]
+    return np.column_stack([np.interp(t, times, path[:, k]) for k in range(path.shape[1])])
 
 
 def arm_figures(model, data, test_demos, *, duration):
@@ -63,7 +73,11 @@ def arm_figures(model, data, test_demos, *, duration):
                                      duration=duration,
                                      pushes=[Push(time=2.0, displacement=PUSH)]))
     final_mm = 1e3 * np.array([r.final_error for r in plain])
+    demos = [data.demos[d] for d in test_demos]
     return {
+        "arm_rollout_mse": float(np.mean([
+            rollout_mse(_time_aligned(r.time, r.policy_position, demo), demo.pos)
+            for r, demo in zip(plain, demos)])),
         "arm_final_error_mm": float(final_mm.mean()),
         "arm_max_final_error_mm": float(final_mm.max()),
         "arm_reached": float(np.mean([r.reached for r in plain])),
@@ -82,16 +96,21 @@ def evaluate(task, method, estimator, data, *, n_splits, n_rollouts, duration, s
         warnings.simplefilter("ignore")
         result = cross_validate(
             estimator, data.data, data.target, groups=data.groups, cv=cv,
-            scoring={"mse": paper_mse_scorer}, return_train_score=True,
-            return_estimator=True, error_score=np.nan,
-            params={"groups": data.groups} if isinstance(estimator, GridSearchCV) else None,
+            scoring={"mse": paper_mse_scorer,
+                     "rollout_mse": make_rollout_scorer("mse", dt=data.dt),
+                     "rollout_dtw": make_rollout_scorer("relative_dtw", dt=data.dt),
+                     "rollout_final": make_rollout_scorer("final_error", dt=data.dt)},
+            return_train_score=False, return_estimator=True, error_score=np.nan,
+            params={"groups": data.groups} if _takes_groups(estimator) else None,
         )
     rows = []
     for i, (train_idx, test_idx) in enumerate(cv):
         row = {"motion": task, "method": method, "split": i, "status": "ok",
                "fit_time": float(result["fit_time"][i]),
                "test_mse": -float(result["test_mse"][i]),
-               "train_mse": -float(result["train_mse"][i]),
+               "test_rollout_mse": -float(result["test_rollout_mse"][i]),
+               "test_rollout_dtw": -float(result["test_rollout_dtw"][i]),
+               "test_rollout_final": -float(result["test_rollout_final"][i]),
                "certified": _certified(result["estimator"][i])}
         if np.isnan(row["test_mse"]):
             row["status"] = "failed"
@@ -103,7 +122,7 @@ def evaluate(task, method, estimator, data, *, n_splits, n_rollouts, duration, s
     return rows
 
 
-ARM_METRICS = ["arm_final_error_mm", "arm_max_final_error_mm", "arm_reached", "arm_dtw",
+ARM_METRICS = ["arm_rollout_mse", "arm_final_error_mm", "arm_max_final_error_mm", "arm_reached", "arm_dtw",
                "pushed_reached", "pushed_max_final_error_mm"]
 
 
@@ -133,7 +152,7 @@ def plot_paths(datasets, out, *, quick):
         for k, (task, data) in enumerate(datasets.items()):
             n_train = int(0.7 * len(data.demos))
             train = data.groups < n_train
-            model = PolynomialDSRegressor(alpha=2 if quick else 3, lambda2=1e-3)
+            model = PolynomialDSRegressor()
             model.fit(data.data[train], data.target[train])
             starts = [demo.pos[0] for demo in data.demos[n_train:n_train + 3]]
             rollouts = [run_policy(model, s, arm=arm, task_map=data.workspace_map,
@@ -185,13 +204,19 @@ def main(argv=None):
             for task in args.tasks for method in args.methods]
     rows = [row for rows in Parallel(n_jobs=args.n_jobs)(jobs) for row in rows]
     elapsed = perf_counter() - start
-    table = summarise(rows, ["test_mse", "train_mse", "fit_time"])
+    table = summarise(rows, ["test_rollout_mse", "test_mse", "test_rollout_dtw",
+                             "test_rollout_final", "fit_time"])
     arm = arm_table(rows)
     write_csv(rows, args.out / "manipulation.csv")
     text = (f"# Manipulation tasks on the simulated arm (Table 1 protocol)\n\n"
             f"{args.n_demos} demonstrations x {args.n_samples} samples per task, "
-            f"{args.n_splits} splits (70 % train); velocity MSE in (mm/s)^2, fit time "
-            f"in s.\n\n{table}\n## On the arm (split 0, {args.n_rollouts} held-out "
+            f"{args.n_splits} splits (70 % train). test_rollout_mse: the paper's Table 1 "
+            f"metric, rollouts from the held-out demonstrations' starts compared with "
+            f"them point by point in time, 1/(2N) sum |error|^2 in mm^2; test_mse: "
+            f"velocity MSE in (mm/s)^2; test_rollout_dtw: relative DTW (mean matched "
+            f"distance / path length) of rollouts for twice the demonstration's "
+            f"duration; test_rollout_final: their final distance to the target (mm); "
+            f"fit time in s.\n\n{table}\n## On the arm (split 0, {args.n_rollouts} held-out "
             f"starts, {args.duration:g} s; pushed: {PUSH} m after 2 s)\n\n{arm}")
     (args.out / "manipulation.md").write_text(text)
     print(text)

@@ -33,6 +33,7 @@ from ._lyapunov import (
     quadratic_lyapunov_gram,
 )
 from ._polynomial import evaluate_monomials, monomial_exponents
+from ._smoothness import curvature_factor, smoothing_box
 from .exceptions import CertificateError
 from ._sos import (
     HIGH_DEGREE_MARGIN,
@@ -41,7 +42,13 @@ from ._sos import (
     verify_certificate,
 )
 
-__all__ = ["CertifiedField", "field_program", "fit_certified_field", "regression_factor"]
+__all__ = [
+    "CertifiedField",
+    "data_lyapunov_starts",
+    "field_program",
+    "fit_certified_field",
+    "regression_factor",
+]
 
 # beyond this condition number of the scaled factor, do not invert it
 _MAX_CONDITION = 1e8
@@ -79,19 +86,28 @@ class CertifiedField:
     history: list = field(default_factory=list)
 
 
-def regression_factor(features, targets, weights):
+def regression_factor(features, targets, weights, penalty_rows=None):
     """Small factor of the weighted least-squares loss, and a preconditioner.
 
     Returns ``(R, B, transform)`` with ``1/2 sum_s w_s |features_s C - targets_s|^2
-    = 1/2 |R C - B|^2 + const`` (one QR of ``[features | targets]``; the SDP
-    never sees the samples), and ``transform`` such that ``C = transform @ D``
-    makes the loss ``1/2 |R transform D - B|^2`` well conditioned: it is
-    ``R^-1`` after column equilibration, unless ``R`` is near-singular.
+    + 1/2 |penalty_rows C|^2 = 1/2 |R C - B|^2 + const`` (one QR of the
+    stacked data and penalty rows; the SDP never sees the samples), and
+    ``transform`` such that ``C = transform @ D`` makes the loss
+    ``1/2 |R transform D - B|^2`` well conditioned: it is ``R^-1`` after
+    column equilibration, unless ``R`` is near-singular. Folding the penalty
+    into the factor before equilibrating keeps its rows scaled like the
+    data's (added beside them, large penalties stall the interior point).
     """
-    root_w = np.sqrt(weights)[:, None]
-    column_scale = 1.0 / np.maximum(np.sqrt(weights @ features**2), 1e-300)
     n_features = features.shape[1]
+    root_w = np.sqrt(weights)[:, None]
+    column_norm2 = weights @ features**2
+    if penalty_rows is not None:
+        column_norm2 = column_norm2 + np.sum(penalty_rows**2, axis=0)
+    column_scale = 1.0 / np.maximum(np.sqrt(column_norm2), 1e-300)
     stacked = root_w * np.hstack([features * column_scale, targets])
+    if penalty_rows is not None:
+        zeros = np.zeros((penalty_rows.shape[0], targets.shape[1]))
+        stacked = np.vstack([stacked, np.hstack([penalty_rows * column_scale, zeros])])
     upper = linalg.qr(stacked, mode="r", overwrite_a=True, check_finite=False)[0]
     R_scaled = upper[:n_features, :n_features]
     B = upper[:n_features, n_features:]
@@ -208,34 +224,47 @@ class _Fitter:
     """State of one call of :func:`fit_certified_field`."""
 
     def __init__(self, Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
-                 solver_options, output_scale=None):
+                 solver_options, output_scale=None, smoothing=0.0, box=None,
+                 features=None):
         self.Z, self.Zdot, self.weights = Z, Zdot, weights
         self.output_scale = (np.ones(Z.shape[1]) if output_scale is None
                              else np.asarray(output_scale, dtype=float))
         self.structure = structure
         self.eps, self.lambda1, self.lambda2 = eps, lambda1, lambda2
         self.solver, self.solver_options = solver, solver_options
-        self.features = evaluate_monomials(Z, structure.field_exponents)
+        self.features = (evaluate_monomials(Z, structure.field_exponents)
+                         if features is None else features[:, :structure.n_field])
         # solve for f / speed_scale so that eps and the penalties are relative
         scaled_targets = Zdot * self.output_scale
         self.speed_scale = rms_speed(scaled_targets, weights)
+        self.penalty_rows = None
+        if smoothing > 0:
+            lower, upper = smoothing_box(Z) if box is None else box
+            self.penalty_rows = np.sqrt(2.0 * smoothing) * curvature_factor(
+                structure.field_exponents, lower, upper
+            )
         self.R, self.B, self.transform = regression_factor(
-            self.features, scaled_targets / self.speed_scale, weights
+            self.features, scaled_targets / self.speed_scale, weights, self.penalty_rows
         )
         self.history = []
 
     def _solve(self, builder, step):
-        solution = solve_conic(
-            builder.build(), self.solver, solver_options=self.solver_options
-        )
-        record = {"step": step, "status": solution.status, "retried": solution.retried,
-                  "solve_time": solution.solve_time, "setup_time": solution.setup_time}
-        self.history.append(record)
-        return solution, record
+        return _solve_recorded(builder, step, self.solver, self.solver_options,
+                               self.history)
 
     def loss(self, coef):
         residual = (self.features @ coef - self.Zdot) * self.output_scale
         return 0.5 * float(self.weights @ np.sum(residual**2, axis=1))
+
+    def objective(self, coef):
+        """What the f-step minimises (velocities relative to ``speed_scale``):
+        the data loss plus the curvature prior and the elastic net."""
+        scaled = coef / self.speed_scale
+        value = self.loss(coef) / self.speed_scale**2
+        if self.penalty_rows is not None:
+            value += 0.5 * float(np.sum((self.penalty_rows @ scaled * self.output_scale) ** 2))
+        return (value + self.lambda2 * float(np.sum(scaled**2))
+                + self.lambda1 * float(np.sum(np.abs(scaled))))
 
     def field_step(self, lyapunov_gram, step):
         """f-step for fixed Q; returns (coef, certificate) or None.
@@ -269,16 +298,75 @@ class _Fitter:
             )
             record["verified"] = certificate.verified
             record["loss"] = self.loss(coef)
+            record["objective"] = self.objective(coef)
             if certificate.verified:
                 break
         return coef, certificate
 
     def lyapunov_step(self, builder, n_basis, step):
         """A V-step on a basis of ``n_basis`` monomials; returns Q or None."""
-        solution, _ = self._solve(builder, step)
-        if not solution.success:
-            return None
-        return triangle_to_matrix(builder.block(solution.x, "lyap"), n_basis)
+        return _lyapunov_solve(builder, n_basis, step, self.solver, self.solver_options,
+                               self.history)
+
+
+def _solve_recorded(builder, step, solver, solver_options, history):
+    # solve a built program and append what happened to history
+    solution = solve_conic(builder.build(), solver, solver_options=solver_options)
+    record = {"step": step, "status": solution.status, "retried": solution.retried,
+              "solve_time": solution.solve_time, "setup_time": solution.setup_time}
+    history.append(record)
+    return solution, record
+
+
+def _lyapunov_solve(builder, n_basis, step, solver, solver_options, history):
+    solution, _ = _solve_recorded(builder, step, solver, solver_options, history)
+    if not solution.success:
+        return None
+    return triangle_to_matrix(builder.block(solution.x, "lyap"), n_basis)
+
+
+def data_lyapunov_starts(Z, Zdot, weights, *, beta, eps, solver="CLARABEL",
+                         solver_options=None):
+    """Lyapunov functions learned from the data alone: the starts of the alternation.
+
+    V-steps (:func:`~._lyapunov.lyapunov_data_program`) at degree ``beta``
+    and at degree 1, each lifted to the basis of degree ``beta``. They
+    depend on the data and ``(beta, eps)`` only, not on the field's degree
+    or penalties, so a search over those computes them once
+    (``lyapunov_starts`` of :func:`fit_certified_field`).
+
+    Parameters
+    ----------
+    Z, Zdot : ndarray of shape (n_samples, n_dims)
+    weights : ndarray of shape (n_samples,)
+        Sample weights summing to one.
+    beta : int
+    eps : float
+    solver, solver_options : see :func:`fit_certified_field`
+
+    Returns
+    -------
+    starts : list of (ndarray, str)
+        ``(Q, path)`` pairs for the solves that succeeded, ``Q`` on the
+        basis of degree ``1..beta``.
+    history : list of dict
+        One record per solve.
+    """
+    n_dims = Z.shape[1]
+    basis = monomial_exponents(n_dims, 1, beta)
+    starts, history = [], []
+    for degree in sorted({beta, 1}, reverse=True):
+        # the V learned at degree 1 lifted to beta: a second start that
+        # can only help, as the data V of higher degree may fit f badly
+        degree_basis = monomial_exponents(n_dims, 1, degree)
+        Q_data = _lyapunov_solve(
+            lyapunov_data_program(Z, Zdot, weights, degree_basis, eps=eps),
+            len(degree_basis), f"V-step (data, beta={degree})", solver, solver_options,
+            history,
+        )
+        if Q_data is not None:
+            starts.append((_lift_gram(Q_data, basis, eps), f"data (beta={degree})"))
+    return starts, history
 
 
 def fit_certified_field(
@@ -297,6 +385,10 @@ def fit_certified_field(
     solver="CLARABEL",
     solver_options=None,
     output_scale=None,
+    smoothing=0.0,
+    smoothing_region=None,
+    features=None,
+    lyapunov_starts=None,
 ):
     """Fit ``zdot = f(z)`` and a Lyapunov function certifying ``z -> 0``.
 
@@ -341,7 +433,7 @@ def fit_certified_field(
     quadratic = lyapunov == "quadratic"
     structure = decrease_structure(n_dims, alpha, 1 if quadratic else beta)
     fitter = _Fitter(Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
-                     solver_options, output_scale)
+                     solver_options, output_scale, smoothing, smoothing_region, features)
 
     basis = structure.lyapunov_exponents
     # V = |x - x*|^2 (isotropic in the user's coordinates) plus small higher terms
@@ -359,7 +451,7 @@ def fit_certified_field(
             return False
         coef, certificate = attempt
         last = (coef, Q, certificate, path)
-        loss = fitter.loss(coef)
+        loss = fitter.objective(coef)
         if not certificate.verified or (best is not None and loss >= best[4]):
             return False
         best = (coef, Q, certificate, path, loss)
@@ -368,17 +460,14 @@ def fit_certified_field(
     if quadratic:
         consider(Q_quadratic, "quadratic")
     else:
-        for degree in sorted({beta, 1}, reverse=True):
-            # the V learned at degree 1 lifted to beta: a second start that
-            # can only help, as the data V of higher degree may fit f badly
-            degree_basis = monomial_exponents(n_dims, 1, degree)
-            Q_data = fitter.lyapunov_step(
-                lyapunov_data_program(Z, Zdot, weights, degree_basis, eps=eps),
-                len(degree_basis),
-                f"V-step (data, beta={degree})",
+        if lyapunov_starts is None:
+            lyapunov_starts, records = data_lyapunov_starts(
+                Z, Zdot, weights, beta=beta, eps=eps, solver=solver,
+                solver_options=solver_options,
             )
-            if Q_data is not None:
-                consider(_lift_gram(Q_data, basis, eps), f"data (beta={degree})")
+            fitter.history.extend(records)
+        for Q_data, path in lyapunov_starts:
+            consider(Q_data, path)
         if best is None:
             # the data V left no certified field: start from a feasible pair
             consider(Q_quadratic, "quadratic")

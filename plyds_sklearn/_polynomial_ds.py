@@ -12,6 +12,9 @@ from ._base import DynamicalSystemMixin
 from ._certified_fit import fit_certified_field
 from ._lyapunov import lyapunov_gradients, lyapunov_values
 from ._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
+from ._smoothness import default_smoothing
+from ._sos import default_degrees
+from ._tube import corrective_samples
 from .exceptions import CertificateError
 from .utils._sklearn import Interval, StrOptions, _fit_context, check_is_fitted
 
@@ -91,13 +94,19 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
 
     Parameters
     ----------
-    alpha : int, default=3
+    alpha : int or "auto", default="auto"
         Half-degree of the field: each component of ``f`` has all monomials
-        of degree ``1..2*alpha`` (``alpha=3``: degree 6). This is the paper's
+        of degree ``1..2*alpha`` (``alpha=4``: degree 8). This is the paper's
         integer half-degree, not a penalty as in :class:`~sklearn.linear_model.Ridge`.
-    beta : int, default=1
+    beta : int or "auto", default="auto"
         Half-degree of the Lyapunov function (``beta=1``: quadratic ``V``,
         ``beta=2``: quartic). Ignored when ``lyapunov="quadratic"``.
+        ``"auto"`` picks the highest degrees whose semidefinite program stays
+        small (:func:`~plyds_sklearn._sos.default_degrees`): ``alpha=4,
+        beta=2`` in 2-D (a fit of about 0.3-1 s), ``3, 2`` in 3-D, ``3, 1``
+        in 4-D, ``2, 1`` in 5-D to 7-D. The cost grows with the number of
+        monomials of degree ``alpha + beta - 1`` in ``n_dims`` variables;
+        ``beta=1`` is about 8 times faster in 2-D and somewhat less accurate.
     lyapunov : {"learned", "quadratic"}, default="learned"
         ``"learned"`` fits ``V`` to the data (see Notes); ``"quadratic"`` fixes
         ``V = |x - attractor|^2`` (the SEDS-like special case).
@@ -110,6 +119,26 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         Weight of the squared Frobenius norm of the coefficients.
         Both penalties act on the coefficients of ``f`` in normalised
         coordinates, with velocities divided by their RMS.
+    smoothing : float or "auto", default="auto"
+        Weight of the curvature prior: the f-step adds
+        ``smoothing * sum_i mean_B |Hessian of f_i|_F^2``, the mean over the
+        box ``B`` around the data of the squared second derivatives of the
+        field (normalised coordinates and velocities, as the loss), exactly
+        (see Notes). It keeps the field from bending freely between and
+        beyond the demonstrations. ``"auto"`` is ``3e-5`` divided by the
+        number of demonstrations found in ``X`` (at most 10; see
+        :func:`~plyds_sklearn._smoothness.default_smoothing`);
+        :class:`PolynomialDSRegressorCV` chooses it by cross-validation.
+    tube_width : float, default=0.03
+        Corrective samples: each sample is copied at this distance (a
+        fraction of the data's largest extent) on every side, perpendicular
+        to its velocity, with the velocity plus a pull back toward the
+        motion, so that rollouts from starts beside the demonstrations
+        return to them. ``0`` disables them.
+    tube_gain : float, default=10.0
+        Rate of the pull of the corrective samples: a copy's velocity gains
+        ``tube_gain * speed * displacement / extent`` back toward its
+        sample.
     eps : float, default=1e-2
         Margin of the certificate: ``Q >= eps I`` and ``-Vdot >= eps |z|^2``
         (see Notes), far above the solver's tolerance (1e-8). It is relative to the
@@ -164,6 +193,10 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         functions, so the certificate in ``z`` proves stability in ``x``.
     max_demo_speed_ : float
         Fastest demonstrated speed; rollouts cap the speed at twice this.
+    alpha_, beta_ : int
+        The half-degrees used (``alpha`` and ``beta`` resolved).
+    smoothing_ : float
+        The weight of the curvature prior used (``smoothing`` resolved).
     training_loss_ : float
         ``1/(2N) sum |f(x) - xdot|^2`` on the training data, units of ``X``
         per time squared (weighted by ``sample_weight``).
@@ -215,6 +248,21 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     feasible and has room) with f-steps, while the loss improves. If no data
     ``V`` admits a certified ``f`` it starts from the quadratic ``V``, which
     always does, and warns with :class:`~sklearn.exceptions.ConvergenceWarning`.
+    Pairs are compared by the f-step's own objective (loss plus penalties).
+
+    Generalisation. A polynomial of degree ``2*alpha`` fitted to thin tubes
+    of data is free between and beyond them. Two convex priors shape it
+    where the data are silent, and neither touches the certificate: the
+    curvature prior (``smoothing``: the mean of ``|Hess f_i|^2`` over the
+    data's bounding box widened by 10% on every side, exact because second
+    derivatives of monomials are monomials and the mean of a monomial over
+    a box is a product of one-dimensional moments; folded into the
+    least-squares factor, :mod:`~plyds_sklearn._smoothness`), and the tube
+    prior (``tube_width``, ``tube_gain``: corrective samples beside the
+    demonstrations whose velocities lead back to them,
+    :mod:`~plyds_sklearn._tube`), which makes rollouts from starts near the
+    demonstrations follow them. The defaults were chosen on LASA motions
+    that the benchmarks do not test on (``benchmarks/tune_defaults.py``).
 
     References
     ----------
@@ -229,17 +277,20 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     >>> model = PolynomialDSRegressor(alpha=1).fit(X, -X)
     >>> model.certificate_.verified
     True
-    >>> np.round(model.predict([[0.5, 0.0]]), 3) + 0.0
+    >>> np.round(model.predict([[0.5, 0.0]]), 2) + 0.0
     array([[-0.5,  0. ]])
     """
 
     _parameter_constraints = {
-        "alpha": [Interval(Integral, 1, None, closed="left")],
-        "beta": [Interval(Integral, 1, None, closed="left")],
+        "alpha": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"})],
+        "beta": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"})],
         "lyapunov": [StrOptions({"learned", "quadratic"})],
         "attractor": ["array-like", None],
         "lambda1": [Interval(Real, 0, None, closed="left")],
         "lambda2": [Interval(Real, 0, None, closed="left")],
+        "smoothing": [Interval(Real, 0, None, closed="left"), StrOptions({"auto"})],
+        "tube_width": [Interval(Real, 0, 0.5, closed="left")],
+        "tube_gain": [Interval(Real, 0, None, closed="left")],
         "eps": [Interval(Real, 0, None, closed="neither")],
         "max_iter": [Interval(Integral, 0, None, closed="left")],
         "tol": [Interval(Real, 0, None, closed="left")],
@@ -250,13 +301,16 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
 
     def __init__(
         self,
-        alpha=3,
-        beta=1,
+        alpha="auto",
+        beta="auto",
         *,
         lyapunov="learned",
         attractor=None,
         lambda1=0.0,
         lambda2=0.0,
+        smoothing="auto",
+        tube_width=0.03,
+        tube_gain=10.0,
         eps=1e-2,
         max_iter=5,
         tol=1e-3,
@@ -270,6 +324,9 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         self.attractor = attractor
         self.lambda1 = lambda1
         self.lambda2 = lambda2
+        self.smoothing = smoothing
+        self.tube_width = tube_width
+        self.tube_gain = tube_gain
         self.eps = eps
         self.max_iter = max_iter
         self.tol = tol
@@ -303,34 +360,62 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         CertificateError
             The certificate did not verify (unless ``on_uncertified="warn"``).
         """
+        demos = self._normalise(X, y, sample_weight)
+        alpha, beta = default_degrees(self.n_features_in_, self.alpha, self.beta)
+        self._check_margin(beta)
+        smoothing = default_smoothing(demos[0]) if self.smoothing == "auto" else self.smoothing
+        Z, Zdot, weights = self._training_data(*demos)
+        result = fit_certified_field(
+            Z, Zdot, sample_weight=weights,
+            **self._core_options(alpha, beta, smoothing),
+        )
+        return self._store_fit(result, smoothing, demos)
+
+    def _training_data(self, Z, Zdot, weights, tube_width=None):
+        """The demonstrations and their corrective samples (per-axis coordinates)."""
+        ratio = self._axis_ratio()
+        width = self.tube_width if tube_width is None else tube_width
+        # copies perpendicular to the motion in the user's geometry (isotropic)
+        Z_tube, Zdot_tube, w_tube = corrective_samples(
+            Z * ratio, Zdot * ratio, weights, width=width, gain=self.tube_gain
+        )
+        if not len(w_tube):
+            return Z, Zdot, weights
+        return (np.vstack([Z, Z_tube / ratio]), np.vstack([Zdot, Zdot_tube / ratio]),
+                np.concatenate([weights, w_tube]))
+
+    def _normalise(self, X, y, sample_weight):
+        """Validate, set the normalisation attributes, return per-axis ``(Z, Zdot, w)``."""
         Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
         # z of the mixin is isotropic; refine it per axis (see axis_scale_)
         axis_ratio = np.maximum(np.max(np.abs(Z), axis=0), _MIN_AXIS_RATIO)
         self.axis_scale_ = self.scale_ * axis_ratio
-        Z, Zdot = Z / axis_ratio, Zdot / axis_ratio
-        beta = 1 if self.lyapunov == "quadratic" else self.beta
-        n_basis = monomial_exponents(Z.shape[1], 1, beta).shape[0]
+        return Z / axis_ratio, Zdot / axis_ratio, weights
+
+    def _check_margin(self, beta):
+        beta = 1 if self.lyapunov == "quadratic" else beta
+        n_basis = monomial_exponents(self.n_features_in_, 1, beta).shape[0]
         if self.eps * n_basis >= 1:
             raise ValueError(
                 f"eps={self.eps} is too large for a Lyapunov basis of {n_basis} "
                 f"monomials (Q has trace 1 and Q >= eps I): use eps < {1 / n_basis:.3g}."
             )
-        result = fit_certified_field(
-            Z,
-            Zdot,
-            alpha=self.alpha,
-            beta=self.beta,
-            lyapunov=self.lyapunov,
-            eps=self.eps,
-            lambda1=self.lambda1,
-            lambda2=self.lambda2,
-            sample_weight=weights,
-            max_iter=self.max_iter,
-            tol=self.tol,
-            solver=self.solver,
-            solver_options=self.solver_options,
-            output_scale=axis_ratio,
+
+    def _core_options(self, alpha, beta, smoothing):
+        # keyword arguments of fit_certified_field shared by fit and the CV search
+        return dict(
+            alpha=alpha, beta=beta, lyapunov=self.lyapunov, eps=self.eps,
+            lambda1=self.lambda1, lambda2=self.lambda2, smoothing=smoothing,
+            max_iter=self.max_iter, tol=self.tol, solver=self.solver,
+            solver_options=self.solver_options, output_scale=self._axis_ratio(),
         )
+
+    def _store_fit(self, result, smoothing, demos):
+        """Set the fitted attributes from a :class:`CertifiedField` (``demos``:
+        the per-axis ``(Z, Zdot, weights)`` of the demonstrations alone); raise
+        or warn as ``on_uncertified`` says when it did not verify."""
+        self.smoothing_ = float(smoothing)
+        self.alpha_, self.beta_ = result.structure.alpha, result.structure.beta
         self.coef_ = result.coef
         self.field_exponents_ = result.structure.field_exponents
         self.lyapunov_ = PolynomialLyapunov(
@@ -339,26 +424,29 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
             path=result.lyapunov_path,
         )
         self.certificate_ = result.certificate
-        self.training_loss_ = result.training_loss * self.scale_**2
+        Z, Zdot, weights = demos
+        residual = (self._field(Z) - Zdot) * self._axis_ratio()
+        self.training_loss_ = 0.5 * float(weights @ np.sum(residual**2, axis=1)) * self.scale_**2
         self.fit_history_ = result.history
+        alpha, beta = result.structure.alpha, result.structure.beta
         if not result.certificate.verified:
             message = (
-                f"could not certify stability for alpha={self.alpha}, "
-                f"beta={self.beta}: {result.certificate.message}. Try a smaller "
+                f"could not certify stability for alpha={alpha}, "
+                f"beta={beta}: {result.certificate.message}. Try a smaller "
                 "alpha, beta=1 or a larger eps."
             )
             if self.on_uncertified == "raise":
                 raise CertificateError(message)
-            warnings.warn(message, UserWarning, stacklevel=2)
+            warnings.warn(message, UserWarning, stacklevel=3)
         elif self.lyapunov == "learned" and result.lyapunov_path.startswith("quadratic"):
             warnings.warn(
                 f"the Lyapunov functions learned from the data left no certifiable "
-                f"field for alpha={self.alpha}, beta={self.beta}; fitted from the "
+                f"field for alpha={alpha}, beta={beta}; fitted from the "
                 "quadratic one with alternating refinement instead "
                 f"(lyapunov_.path == {result.lyapunov_path!r}). The certificate is "
                 "verified.",
                 ConvergenceWarning,
-                stacklevel=2,
+                stacklevel=3,
             )
         return self
 

@@ -38,6 +38,7 @@ from ._polynomial import MonomialIndex, monomial_exponents
 
 __all__ = [
     "Certificate",
+    "default_degrees",
     "DecreaseStructure",
     "decrease_structure",
     "gram_margins",
@@ -46,6 +47,38 @@ __all__ = [
 
 # margin of G on monomials of degree >= 2, relative to eps
 HIGH_DEGREE_MARGIN = 1e-4
+# alpha="auto" / beta="auto": the first of these pairs whose decrease Gram
+# matrix has at most _MAX_AUTO_GRAM rows
+_AUTO_DEGREES = ((4, 2), (3, 2), (3, 1), (2, 1), (1, 1))
+_MAX_AUTO_GRAM = 35
+
+
+def default_degrees(n_dims, alpha="auto", beta="auto"):
+    """Half-degrees ``(alpha, beta)`` for ``"auto"``: as high as the SDP stays small.
+
+    The cost of a fit is that of its semidefinite program, whose largest
+    block is the decrease Gram matrix on the monomials of degree
+    ``1..alpha+beta-1``. ``"auto"`` takes the first pair of
+    ``(4, 2), (3, 2), (3, 1), (2, 1), (1, 1)`` that agrees with the values
+    given and keeps that matrix at most 35 x 35 (a fit of a few tenths of a
+    second to a few seconds): ``(4, 2)`` in 2-D, ``(3, 2)`` in 3-D,
+    ``(3, 1)`` in 4-D, ``(2, 1)`` in 5-D to 7-D, ``(1, 1)`` beyond. A
+    given value is kept as it is.
+
+    Examples
+    --------
+    >>> [default_degrees(d) for d in (1, 2, 3, 4, 7, 8)]
+    [(4, 2), (4, 2), (3, 2), (3, 1), (2, 1), (1, 1)]
+    >>> default_degrees(3, alpha=4), default_degrees(2, beta=1)
+    ((4, 1), (4, 1))
+    """
+    fixed_alpha, fixed_beta = alpha != "auto", beta != "auto"
+    pairs = [(alpha if fixed_alpha else a, beta if fixed_beta else b)
+             for a, b in _AUTO_DEGREES]
+    for a, b in pairs:
+        if monomial_exponents(n_dims, 1, a + b - 1).shape[0] <= _MAX_AUTO_GRAM:
+            return int(a), int(b)
+    return tuple(int(v) for v in pairs[-1])
 
 
 @dataclass(frozen=True, eq=False)

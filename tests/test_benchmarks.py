@@ -37,7 +37,8 @@ def test_quick_ds_opt_protocol_with_rollout_metrics(lasa_benchmark, tmp_path):
                                 "--motions", "Sine", "--out", str(tmp_path),
                                 "--no-progress"]) == 0
     (row,) = csv.DictReader(open(tmp_path / "ds-opt.csv"))
-    for key in ("test_rmse", "test_e_dot", "test_dtw", "test_sea", "test_stability_rate"):
+    for key in ("test_rmse", "test_e_dot", "test_dtw", "test_rdtw", "test_rollout_mse",
+                "test_sea", "test_stability_rate"):
         assert float(row[key]) >= 0
     assert float(row["test_stability_rate"]) == 1.0
 
@@ -46,8 +47,8 @@ def test_quick_ablation_shows_the_unconstrained_fit_is_not_stable(lasa_benchmark
     assert lasa_benchmark.main(["ablation", "--quick", "--motions", "Angle",
                                 "--out", str(tmp_path), "--no-progress"]) == 0
     rows = {r["method"]: r for r in csv.DictReader(open(tmp_path / "ablation.csv"))}
-    assert float(rows["PLYDS (alpha=3)"]["test_stability_rate"]) == 1.0
-    assert float(rows["least squares (alpha=3)"]["test_stability_rate"]) < 1.0
+    assert float(rows["PLYDS (alpha=4)"]["test_stability_rate"]) == 1.0
+    assert float(rows["least squares (alpha=4)"]["test_stability_rate"]) < 1.0
     assert (tmp_path / "ablation_Angle_streamlines.png").exists()
 
 
@@ -66,11 +67,15 @@ def test_dask_backend_runs_the_same_jobs(lasa_benchmark, tmp_path):
 
 
 def test_nested_grid_search_selects_inside_the_training_demos(lasa_benchmark, tmp_path):
-    assert lasa_benchmark.main(["paper", "--quick", "--methods", "PLYDS", "--select",
-                                "grid", "--motions", "Sine", "--n-splits", "1",
+    assert lasa_benchmark.main(["paper", "--quick", "--methods", "PLYDS-CV", "LPV-DS",
+                                "--select", "grid", "--motions", "Sine", "--n-splits", "1",
                                 "--out", str(tmp_path), "--no-progress"]) == 0
-    (row,) = csv.DictReader(open(tmp_path / "paper.csv"))
-    assert row["status"] == "ok" and row["certified"] == "True"
+    rows = list(csv.DictReader(open(tmp_path / "paper.csv")))
+    assert {r["method"] for r in rows} == {"PLYDS-CV", "LPV-DS"}
+    assert all(r["status"] == "ok" and r["certified"] == "True" for r in rows)
+    # rollouts from the held-out starts are scored in every experiment
+    assert all(0 < float(r["test_rdtw"]) < 1 for r in rows)
+    assert "geo-mean ratio to LPV-DS on test_mse" in (tmp_path / "paper.md").read_text()
 
 
 def test_quick_manipulation_protocol_runs_policies_on_the_arm(lasa_benchmark, tmp_path):
@@ -87,5 +92,7 @@ def test_quick_manipulation_protocol_runs_policies_on_the_arm(lasa_benchmark, tm
         assert 0.0 <= float(row["arm_reached"]) <= 1.0
         assert float(row["arm_final_error_mm"]) >= 0.0
         assert float(row["pushed_max_final_error_mm"]) >= 0.0
+        # the paper's Table 1 metric, in the plain rollout and on the arm
+        assert float(row["test_rollout_mse"]) > 0 and float(row["arm_rollout_mse"]) > 0
     table = (tmp_path / "manipulation.md").read_text()
     assert "| pick_and_place | PLYDS |" in table and "On the arm" in table

@@ -12,6 +12,7 @@ from plyds_sklearn.metrics import (
     paper_mse,
     paper_mse_scorer,
     reproduction_errors,
+    rollout_mse,
     split_demonstrations,
     stability_rate,
     swept_error_area,
@@ -83,14 +84,21 @@ def test_split_and_final_error(spiral_demos):
 
 def test_reproduction_errors_and_stability_rate(spiral_demos):
     X, y, groups = spiral_demos
-    model = PolynomialDSRegressor(alpha=1).fit(X, y)
+    # no priors: the exact field is linear, and the tube would pull toward the data
+    model = PolynomialDSRegressor(alpha=1, beta=1, smoothing=0, tube_width=0).fit(X, y)
     demos = [X[groups == g] for g in np.unique(groups)]
-    errors = reproduction_errors(model, demos, dt=0.02)
+    errors = reproduction_errors(model, demos, dt=0.02, horizon=1.0)
     # a linear system learned from its own trajectories reproduces them
     assert np.all(errors["sea"] < 1e-3) and np.all(errors["dtw"] < 1e-2)
+    assert np.all(errors["mse"] < 1e-8) and np.all(errors["relative_dtw"] < 1e-4)
     # the demonstrations stop short of the target; so do the reproductions
     own_final = [np.linalg.norm(d[-1]) for d in demos]
     assert_allclose(errors["final_error"], own_final, rtol=1e-2)
+    # twice the duration: the same aligned errors, and closer to the target
+    longer = reproduction_errors(model, demos, dt=0.02)
+    assert_allclose(longer["mse"], errors["mse"], atol=1e-12)
+    assert np.all(longer["final_error"] < 0.1 * errors["final_error"])
+    assert all(len(p) == 2 * len(d) - 1 for p, d in zip(longer["paths"], demos))
     assert stability_rate(model, X, factor=5.0, n_starts=100, random_state=0) == 1.0
 
 
@@ -111,10 +119,12 @@ def test_scorers_work_in_cross_validate(spiral_demos):
         "mse": paper_mse_scorer,
         "rmse": velocity_rmse_scorer,
         "e_dot": velocity_cosine_scorer,
-        "dtw": make_rollout_scorer("dtw", dt=0.02),
-        "sea": make_rollout_scorer("sea", dt=0.02),
+        # these demonstrations stop short of the target: no longer rollouts
+        "dtw": make_rollout_scorer("dtw", dt=0.02, horizon=1.0),
+        "sea": make_rollout_scorer("sea", dt=0.02, horizon=1.0),
     }
-    result = cross_validate(PolynomialDSRegressor(alpha=1), X, y, groups=groups,
+    exact = PolynomialDSRegressor(alpha=1, beta=1, smoothing=0, tube_width=0)
+    result = cross_validate(exact, X, y, groups=groups,
                             cv=GroupKFold(n_splits=3), scoring=scoring)
     for key in scoring:
         scores = result[f"test_{key}"]
@@ -132,3 +142,34 @@ def test_rollout_scorers_see_through_a_grid_search(spiral_demos):
     from plyds_sklearn.metrics import make_stability_scorer
 
     assert make_stability_scorer(n_starts=20)(search, X, y) == 1.0
+
+
+def test_rollout_mse_aligns_by_time():
+    t = np.linspace(0, 1, 11)[:, None]
+    reference = np.hstack([t, np.zeros_like(t)])
+    late = np.vstack([reference[:1], reference])  # the same path, one step late
+    assert rollout_mse(reference, reference) == 0.0
+    assert rollout_mse(late, reference) == pytest.approx(0.5 * 10 / 11 * 0.1**2)
+    assert dtw_distance(late, reference) == pytest.approx(0.0)  # DTW ignores timing
+    with pytest.raises(ValueError, match="at least as long"):
+        rollout_mse(reference[:5], reference)
+
+
+def test_rollout_scorers_of_one_scoring_dict_roll_out_once(spiral_demos, monkeypatch):
+    X, y, groups = spiral_demos
+    model = PolynomialDSRegressor(alpha=1).fit(X, y)
+    calls = []
+    original = PolynomialDSRegressor.rollout
+
+    def counted(self, *args, **kwargs):
+        calls.append(1)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(PolynomialDSRegressor, "rollout", counted)
+    scorers = [make_rollout_scorer(m, dt=0.02) for m in ("dtw", "mse", "final_error")]
+    values = [scorer(model, X, y) for scorer in scorers]
+    assert len(calls) == 1  # the six demonstrations have one length: one rollout
+    assert all(v <= 0 for v in values)
+    refit = PolynomialDSRegressor(alpha=1).fit(X, y)  # another estimator rolls out anew
+    scorers[0](refit, X, y)
+    assert len(calls) == 2

@@ -112,7 +112,7 @@ def test_recovers_a_known_3d_linear_system():
     rng = np.random.default_rng(0)
     X, y, _ = simulate(lambda X: X @ A.T, rng.normal(size=(5, 3)) * 2, dt=0.02,
                        n_steps=200)
-    model = PolynomialDSRegressor(alpha=1).fit(X, y)
+    model = PolynomialDSRegressor(alpha=1, smoothing=0, tube_width=0).fit(X, y)
     assert model.certificate_.verified
     test_points = rng.normal(size=(100, 3))
     assert_allclose(model.predict(test_points), test_points @ A.T, atol=2e-3)
@@ -125,32 +125,42 @@ def test_recovers_a_known_1d_cubic_system():
         return -X - X**3
 
     X, y, _ = simulate(field, [[-2.0], [1.5], [2.5]], dt=0.01, n_steps=300)
-    model = PolynomialDSRegressor(alpha=2).fit(X, y)
+    # no priors: the exact field is a cubic, which the curvature prior would bend
+    model = PolynomialDSRegressor(alpha=2, smoothing=0, tube_width=0).fit(X, y)
     assert model.certificate_.verified
     grid = np.linspace(-2, 2, 41)[:, None]
     assert_allclose(model.predict(grid), field(grid), atol=1e-3)
     # 1-D velocities may be given as a vector
-    model_1d = PolynomialDSRegressor(alpha=2).fit(X, y.ravel())
+    model_1d = PolynomialDSRegressor(alpha=2, smoothing=0, tube_width=0).fit(X, y.ravel())
     assert_allclose(model_1d.coef_, model.coef_)
     assert model.predict(grid).shape == (41, 1)
+
+
+def _rms(values):
+    return float(np.sqrt(np.mean(np.sum(np.asarray(values) ** 2, axis=1))))
 
 
 def test_change_of_units_gives_the_same_field(lasa):
     motion = lasa("Sine")
     X, y = motion.data[::5], motion.target[::5]
     base = PolynomialDSRegressor(alpha=2).fit(X, y)
+    speed = _rms(y)
+    # The programs are identical up to rounding, which the interior point
+    # amplifies to about its own tolerance: Clarabel stops at a relative gap
+    # of 1e-8, and on a strongly convex objective a gap of delta moves the
+    # minimiser by O(sqrt(delta)) = 1e-4 in the loss metric (RMS velocity
+    # relative to the RMS speed); 10x that for the alternation's path.
+    # Coefficients are not compared: a near-flat direction of the loss
+    # moves them further with no effect on the field.
+    tol = 10 * np.sqrt(1e-8)
     scaled = PolynomialDSRegressor(alpha=2).fit(1000 * X, 1000 * y)
-    # identical programs up to rounding; the interior-point path amplifies
-    # rounding to about the solver's tolerance
-    assert_allclose(scaled.coef_, base.coef_, rtol=1e-4, atol=1e-6)
-    assert_allclose(scaled.predict(1000 * X[:50]), 1000 * base.predict(X[:50]),
-                    rtol=1e-4, atol=1e-3)
+    assert _rms(scaled.predict(1000 * X) / 1000 - base.predict(X)) < tol * speed
+    assert_allclose(scaled.training_loss_ / 1000**2, base.training_loss_, rtol=tol)
 
     shift = np.array([120.0, -40.0])
     shifted = PolynomialDSRegressor(alpha=2, attractor=shift).fit(X + shift, y)
     assert_allclose(shifted.attractor_, shift)
-    assert_allclose(shifted.predict(X[:50] + shift), base.predict(X[:50]),
-                    rtol=1e-4, atol=1e-6)
+    assert _rms(shifted.predict(X + shift) - base.predict(X)) < tol * speed
     assert_allclose(shifted.predict(shift[None]), 0.0, atol=1e-12)
 
 
@@ -209,6 +219,10 @@ def test_dataframe_feature_names(spiral_demos):
     assert_allclose(model.predict(frame), PolynomialDSRegressor(alpha=1).fit(X, y).predict(X))
 
 
+# the curvature and tube priors off: the fit is then the paper's regression
+NO_PRIORS = {"smoothing": 0.0, "tube_width": 0.0}
+
+
 def test_fallback_to_quadratic_lyapunov_is_certified_and_warns(lasa, monkeypatch):
     # make every data V-step infeasible (as a V fitted to the data alone can
     # leave no certified field, DESIGN section 6): the fit must start from the
@@ -225,7 +239,9 @@ def test_fallback_to_quadratic_lyapunov_is_certified_and_warns(lasa, monkeypatch
     monkeypatch.setattr(core, "lyapunov_data_program", infeasible)
     motion = lasa("Angle")
     with pytest.warns(ConvergenceWarning, match="quadratic"):
-        model = PolynomialDSRegressor(alpha=2, beta=2).fit(motion.data, motion.target)
+        # no priors: the objective is then the data loss the history records
+        model = PolynomialDSRegressor(alpha=2, beta=2, **NO_PRIORS).fit(motion.data,
+                                                                        motion.target)
     assert model.lyapunov_.path.startswith("quadratic")
     assert model.certificate_.verified
     assert [h["status"] for h in model.fit_history_][:2] == ["PrimalInfeasible"] * 2
@@ -236,8 +252,10 @@ def test_fallback_to_quadratic_lyapunov_is_certified_and_warns(lasa, monkeypatch
 
 def test_refinement_never_increases_the_loss(lasa):
     motion = lasa("GShape")
-    once = PolynomialDSRegressor(alpha=2, beta=2, max_iter=0).fit(motion.data, motion.target)
-    refined = PolynomialDSRegressor(alpha=2, beta=2, max_iter=5).fit(motion.data, motion.target)
+    once = PolynomialDSRegressor(alpha=2, beta=2, max_iter=0, **NO_PRIORS).fit(
+        motion.data, motion.target)
+    refined = PolynomialDSRegressor(alpha=2, beta=2, max_iter=5, **NO_PRIORS).fit(
+        motion.data, motion.target)
     assert refined.certificate_.verified
     assert refined.training_loss_ <= once.training_loss_ * (1 + 1e-9)
 

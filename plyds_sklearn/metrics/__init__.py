@@ -3,7 +3,7 @@
 Velocity errors with scorers for ``scoring=`` (:func:`paper_mse`,
 :func:`velocity_rmse`, :func:`velocity_cosine_error`), rollout errors against
 demonstrations (:func:`dtw_distance`, :func:`swept_error_area`,
-:func:`final_point_error`, :func:`reproduction_errors`,
+:func:`final_point_error`, :func:`rollout_mse`, :func:`reproduction_errors`,
 :func:`make_rollout_scorer`) and :func:`stability_rate`
 (:func:`make_stability_scorer`).
 """
@@ -21,7 +21,9 @@ from ._trajectories import (
     final_point_error,
     make_rollout_scorer,
     make_stability_scorer,
+    path_length,
     reproduction_errors,
+    rollout_mse,
     split_demonstrations,
     stability_rate,
     swept_error_area,
@@ -34,7 +36,9 @@ __all__ = [
     "make_stability_scorer",
     "paper_mse",
     "paper_mse_scorer",
+    "path_length",
     "reproduction_errors",
+    "rollout_mse",
     "split_demonstrations",
     "stability_rate",
     "swept_error_area",

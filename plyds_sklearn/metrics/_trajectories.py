@@ -1,5 +1,7 @@
 """Errors of rollouts against demonstrations, and the stability rate."""
 
+import weakref
+
 import numpy as np
 
 from ..utils._sklearn import check_is_fitted
@@ -9,7 +11,9 @@ __all__ = [
     "dtw_distance",
     "swept_error_area",
     "final_point_error",
+    "path_length",
     "reproduction_errors",
+    "rollout_mse",
     "stability_rate",
     "make_rollout_scorer",
     "make_stability_scorer",
@@ -152,11 +156,76 @@ def final_point_error(paths, target):
     return np.linalg.norm(paths[:, -1] - np.asarray(target, dtype=float), axis=1)
 
 
-def reproduction_errors(estimator, demos, *, dt, max_points=200):
-    """DTW, SEA and final-point error of rollouts from each demonstration's start.
+def rollout_mse(path, reference):
+    """The paper's rollout reproduction MSE: ``1/(2N) sum_t |path_t - reference_t|^2``.
 
-    Each rollout starts at the demonstration's first point and runs for as
-    many steps of ``dt`` as the demonstration has samples.
+    The rollout and the demonstration are aligned by time: ``path`` must be
+    sampled at the demonstration's times from its first point on, and only
+    its first ``N = len(reference)`` points are compared (a longer rollout's
+    tail, the approach to the target, is left to DTW). The factor 1/2
+    follows the paper's velocity MSE.
+
+    Parameters
+    ----------
+    path : array-like of shape (n_points, n_dims), n_points >= N
+    reference : array-like of shape (N, n_dims)
+
+    Returns
+    -------
+    mse : float
+        Units of the positions squared.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plyds_sklearn.metrics import rollout_mse
+    >>> reference = np.zeros((10, 2))
+    >>> rollout_mse(np.ones((15, 2)), reference)  # |(1, 1)|^2 / 2
+    1.0
+    """
+    path = np.asarray(path, dtype=float)
+    reference = np.asarray(reference, dtype=float)
+    if path.shape[0] < reference.shape[0] or path.shape[1:] != reference.shape[1:]:
+        raise ValueError(
+            "rollout_mse needs a rollout at least as long as the demonstration, in the "
+            f"same dimension; got {path.shape} and {reference.shape}."
+        )
+    error = path[: len(reference)] - reference
+    return 0.5 * float(np.mean(np.sum(error**2, axis=1)))
+
+
+def path_length(curve):
+    """Length of a polyline, the sum of its segments.
+
+    Examples
+    --------
+    >>> path_length([[0.0, 0.0], [3.0, 4.0], [3.0, 5.0]])
+    6.0
+    """
+    curve = np.asarray(curve, dtype=float)
+    return float(np.sum(np.linalg.norm(np.diff(curve, axis=0), axis=1)))
+
+
+ROLLOUT_METRICS = ("dtw", "relative_dtw", "mse", "sea", "final_error")
+
+
+def reproduction_errors(estimator, demos, *, dt, horizon=2.0, max_points=200):
+    """Every rollout metric of an estimator on demonstrations, from one set of rollouts.
+
+    One rollout per demonstration, from its first point, with the
+    demonstration's time step ``dt`` for ``horizon`` times its duration (all
+    starts of equal length integrated at once). Against each demonstration:
+
+    - ``"dtw"``: :func:`dtw_distance` of the whole rollout and the
+      demonstration, both subsampled to ``max_points`` points;
+    - ``"relative_dtw"``: that divided by ``max_points`` and by the
+      demonstration's :func:`path_length` (a mean matched distance as a
+      fraction of the motion's length, comparable across motions);
+    - ``"mse"``: :func:`rollout_mse`, time-aligned over the demonstration's
+      duration (the paper's Table 1 metric);
+    - ``"sea"``: :func:`swept_error_area` over the demonstration's duration;
+    - ``"final_error"``: distance of the rollout's last point (at
+      ``horizon`` times the duration) to the attractor.
 
     Parameters
     ----------
@@ -164,13 +233,16 @@ def reproduction_errors(estimator, demos, *, dt, max_points=200):
     demos : list of array-like of shape (n_points_i, n_dims)
         Demonstrated positions, sampled every ``dt``.
     dt : float
+    horizon : float, default=2.0
+        Rollout duration relative to each demonstration's, at least 1.
     max_points : int, default=200
         Subsampling of the DTW.
 
     Returns
     -------
     errors : dict of ndarray of shape (n_demos,)
-        ``"dtw"``, ``"sea"`` and ``"final_error"``.
+        One entry per name in ``ROLLOUT_METRICS``, and ``"paths"``, the
+        rollouts (a list of arrays).
 
     Examples
     --------
@@ -181,17 +253,36 @@ def reproduction_errors(estimator, demos, *, dt, max_points=200):
     >>> model = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target)
     >>> errors = reproduction_errors(model, [d.pos for d in sine.demos], dt=sine.dt)
     >>> sorted(errors), errors["dtw"].shape
-    (['dtw', 'final_error', 'sea'], (7,))
+    (['dtw', 'final_error', 'mse', 'paths', 'relative_dtw', 'sea'], (7,))
     """
     check_is_fitted(estimator)
-    out = {"dtw": [], "sea": [], "final_error": []}
-    for demo in demos:
-        demo = np.asarray(demo, dtype=float)
-        path = estimator.rollout(demo[:1], dt=dt, n_steps=len(demo) - 1)[0]
-        out["dtw"].append(dtw_distance(path, demo, max_points=max_points))
-        out["sea"].append(swept_error_area(path, demo))
+    if not horizon >= 1:
+        raise ValueError(f"horizon must be at least 1 (the demonstration's duration); "
+                         f"got {horizon!r}.")
+    demos = [np.asarray(demo, dtype=float) for demo in demos]
+    lengths = np.array([len(demo) for demo in demos])
+    paths = [None] * len(demos)
+    for n_points in np.unique(lengths):  # starts of equal length in one rollout
+        same = np.flatnonzero(lengths == n_points)
+        n_steps = int(np.ceil(horizon * (n_points - 1)))
+        rolled = estimator.rollout(np.stack([demos[i][0] for i in same]), dt=dt,
+                                   n_steps=max(n_steps, 1))
+        for i, path in zip(same, rolled):
+            paths[i] = path
+    out = {name: [] for name in ROLLOUT_METRICS}
+    for path, demo in zip(paths, demos):
+        dtw = dtw_distance(path, demo, max_points=max_points)
+        aligned = path[: len(demo)]
+        out["dtw"].append(dtw)
+        out["relative_dtw"].append(
+            dtw / min(max_points, len(demo)) / max(path_length(demo), 1e-300)
+        )
+        out["mse"].append(rollout_mse(path, demo))
+        out["sea"].append(swept_error_area(aligned, demo))
         out["final_error"].append(float(np.linalg.norm(path[-1] - estimator.attractor_)))
-    return {key: np.asarray(value) for key, value in out.items()}
+    errors = {key: np.asarray(value) for key, value in out.items()}
+    errors["paths"] = paths
+    return errors
 
 
 def stability_rate(estimator, X, *, factor=3.0, n_starts=200, duration=None, dt=None,
@@ -251,18 +342,43 @@ def stability_rate(estimator, X, *, factor=3.0, n_starts=200, duration=None, dt=
     return float(np.mean(errors < tol))  # NaN (diverged) counts as a failure
 
 
-def make_rollout_scorer(metric, *, dt, max_points=200):
+class _LastRollouts:
+    """The rollout errors of the last (estimator, data) scored, so that
+    several rollout scorers of one ``scoring`` dict roll out once."""
+
+    def __init__(self):
+        self._key, self._errors = None, None
+
+    def errors(self, estimator, X, *, dt, horizon, max_points):
+        X = np.ascontiguousarray(X, dtype=float)
+        key = (weakref.ref(estimator), hash(X.tobytes()), X.shape, dt, horizon, max_points)
+        if self._key is None or key[1:] != self._key[1:] or self._key[0]() is not estimator:
+            demos = [X[idx] for idx in split_demonstrations(X)]
+            self._errors = reproduction_errors(estimator, demos, dt=dt, horizon=horizon,
+                                               max_points=max_points)
+            self._key = key
+        return self._errors
+
+
+_LAST_ROLLOUTS = _LastRollouts()
+
+
+def make_rollout_scorer(metric, *, dt, horizon=2.0, max_points=200):
     """A scorer (for ``scoring=``) of rollout errors on the held-out demonstrations.
 
     The held-out ``X`` is split into demonstrations by
     :func:`split_demonstrations`; the score is minus the mean ``metric``
-    (``"dtw"``, ``"sea"`` or ``"final_error"``) over them.
+    over them (see :func:`reproduction_errors`). Scorers of several metrics
+    used together (a ``scoring`` dict) share one set of rollouts: the last
+    estimator and data scored are remembered.
 
     Parameters
     ----------
-    metric : {"dtw", "sea", "final_error"}
+    metric : {"dtw", "relative_dtw", "mse", "sea", "final_error"}
     dt : float
         Sampling time of the demonstrations.
+    horizon : float, default=2.0
+        Rollout duration relative to each demonstration's.
     max_points : int, default=200
 
     Returns
@@ -282,14 +398,14 @@ def make_rollout_scorer(metric, *, dt, max_points=200):
     >>> bool(all(scores > -1.0))  # every held-out rollout ends within 1 mm
     True
     """
-    if metric not in ("dtw", "sea", "final_error"):
-        raise ValueError(f"metric must be 'dtw', 'sea' or 'final_error'; got {metric!r}.")
+    if metric not in ROLLOUT_METRICS:
+        raise ValueError(f"metric must be one of {', '.join(map(repr, ROLLOUT_METRICS))}; "
+                         f"got {metric!r}.")
 
     def scorer(estimator, X, y=None):
         estimator = getattr(estimator, "best_estimator_", estimator)  # a search
-        X = np.asarray(X, dtype=float)
-        demos = [X[idx] for idx in split_demonstrations(X)]
-        errors = reproduction_errors(estimator, demos, dt=dt, max_points=max_points)
+        errors = _LAST_ROLLOUTS.errors(estimator, X, dt=dt, horizon=horizon,
+                                       max_points=max_points)
         return -float(np.mean(errors[metric]))
 
     scorer.__name__ = f"neg_{metric}"

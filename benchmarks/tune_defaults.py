@@ -1,0 +1,139 @@
+"""How PolynomialDSRegressor's defaults were chosen, on motions no benchmark tests on.
+
+The tuning set is the 18 single-pattern LASA motions outside the paper
+protocol's eight, with demonstrations 1-4 only (5-7 are the ds-opt
+protocol's test set and are never read here). Two conditions: train on one
+demonstration and validate on the other three, and train on three and
+validate on the fourth, each in turn (72 folds each). For each
+configuration it prints, against LPV-DS fitted on the same demonstrations,
+the geometric mean over folds of the held-out velocity MSE ratio and of the
+rollout relative-DTW ratio (rollouts from the validation demonstrations'
+starts for twice their duration, :func:`plyds_sklearn.metrics.reproduction_errors`),
+the worst motion's DTW ratio, and the number of validation rollouts that
+end further than 1% of the data's extent from the target::
+
+    python -m benchmarks.tune_defaults [--configs smoothing|rollout|NAME ...]
+        [--n-jobs 2] [--out benchmarks/results]
+"""
+
+import argparse
+import json
+import sys
+import warnings
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from joblib import Parallel, delayed
+
+from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor
+from plyds_sklearn.datasets import lasa_motion_names, load_lasa
+from plyds_sklearn.metrics import paper_mse, reproduction_errors
+
+from .lasa import PAPER_MOTIONS
+
+TUNING_DEMOS = np.arange(4)
+# the comparisons that set the defaults (keyword arguments of the estimator)
+CONFIGS = {
+    "smoothing": [{"beta": 1, "tube_width": 0, "smoothing": s}
+                  for s in (0.0, 1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 1e-3, "auto")],
+    "rollout": [{"beta": 1, "tube_width": 0}, {"beta": 1, "tube_width": 0.03},
+                {"beta": 1, "tube_width": 0.05}, {"beta": 1, "tube_width": 0.08},
+                {"beta": 1, "tube_width": 0.03, "eps": 0.05},
+                {"beta": 2, "tube_width": 0}, {"beta": 2, "tube_width": 0.02},
+                {"beta": 2, "tube_width": 0.03}, {"beta": 2, "tube_width": 0.04},
+                {"beta": 2, "tube_width": 0.03, "tube_gain": 5},
+                {"beta": 2, "tube_width": 0.03, "tube_gain": 20},
+                {"alpha": 3, "beta": 2, "tube_width": 0.03}],
+    "default": [{}],
+}
+
+
+def tuning_folds():
+    """(motion, train demos, validation demos) of the tuning set."""
+    motions = [m for m in lasa_motion_names(multi_models=False) if m not in PAPER_MOTIONS]
+    folds = []
+    for motion in motions:
+        for k in TUNING_DEMOS:
+            rest = np.delete(TUNING_DEMOS, k)
+            folds += [(motion, [k], rest), (motion, rest, [k])]
+    return folds
+
+
+def _errors(model, motion, validation, X, y, va):
+    rollouts = reproduction_errors(model, [motion.demos[k].pos for k in validation],
+                                   dt=motion.dt)
+    extent = np.ptp(motion.data, axis=0).max()
+    return {"mse": paper_mse(y[va], model.predict(X[va])),
+            "dtw": float(np.mean(rollouts["relative_dtw"])),
+            "far": int(np.sum(rollouts["final_error"] > 0.01 * extent))}
+
+
+def _fold(motion_name, train, validation, configs):
+    motion = load_lasa(motion_name)
+    X, y, groups = motion.data, motion.target, motion.groups
+    tr, va = np.isin(groups, train), np.isin(groups, validation)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reference = _errors(LPVDSRegressor(random_state=0).fit(X[tr], y[tr]), motion,
+                            validation, X, y, va)
+        rows = []
+        for config in configs:
+            model = PolynomialDSRegressor(**config).fit(X[tr], y[tr])
+            errors = _errors(model, motion, validation, X, y, va)
+            rows.append({"config": json.dumps(config), "motion": motion_name,
+                         "n_train": len(train), "far": errors["far"],
+                         "far_lpvds": reference["far"],
+                         "mse_ratio": errors["mse"] / reference["mse"],
+                         "dtw_ratio": errors["dtw"] / reference["dtw"]})
+    return rows
+
+
+def _geo(values):
+    return float(np.exp(np.mean(np.log(values))))
+
+
+def summarise(rows):
+    lines = ["| configuration | demos | MSE ratio | DTW ratio | worst motion (DTW) "
+             "| motions > 2x (DTW) | rollouts > 1% away (LPV-DS) |",
+             "|---|---|---|---|---|---|---|"]
+    for config in dict.fromkeys(r["config"] for r in rows):
+        for n_train in (1, 3):
+            group = [r for r in rows if r["config"] == config and r["n_train"] == n_train]
+            per_motion = defaultdict(list)
+            for r in group:
+                per_motion[r["motion"]].append(r["dtw_ratio"])
+            motion_dtw = {m: _geo(v) for m, v in per_motion.items()}
+            worst = max(motion_dtw, key=motion_dtw.get)
+            lines.append(
+                f"| `{config}` | {n_train} | {_geo([r['mse_ratio'] for r in group]):.3f} "
+                f"| {_geo([r['dtw_ratio'] for r in group]):.3f} "
+                f"| {worst} {motion_dtw[worst]:.2f} "
+                f"| {sum(v > 2 for v in motion_dtw.values())} "
+                f"| {sum(r['far'] for r in group)} ({sum(r['far_lpvds'] for r in group)}) |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.tune_defaults",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("--configs", nargs="+", default=["default"], choices=list(CONFIGS))
+    parser.add_argument("--n-jobs", type=int, default=1)
+    parser.add_argument("--quick", action="store_true", help="two folds of one motion")
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args(argv)
+    configs = [c for name in args.configs for c in CONFIGS[name]]
+    folds = tuning_folds()[:2] if args.quick else tuning_folds()
+    results = Parallel(n_jobs=args.n_jobs)(
+        delayed(_fold)(*fold, configs) for fold in folds
+    )
+    table = summarise([row for rows in results for row in rows])
+    print(table)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / f"tune_{'_'.join(args.configs)}.md").write_text(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,142 @@
+"""Cross-validation folds over whole demonstrations (pure functions).
+
+A demonstration's samples are dense in time and strongly correlated:
+held-out error means something only for held-out *demonstrations*. With a
+single demonstration there is nothing else to hold out, so it is cut into
+contiguous blocks (segments of the motion), and a fold holds one segment
+out: the field must bridge it from its neighbours.
+"""
+
+import numpy as np
+from sklearn.model_selection import GroupKFold, check_cv
+
+from .metrics._trajectories import split_demonstrations
+
+__all__ = ["demonstration_groups", "demonstration_folds", "sampling_time"]
+
+
+def demonstration_groups(X, groups=None, *, n_blocks=5):
+    """The demonstration of each sample, or contiguous blocks of a single one.
+
+    Parameters
+    ----------
+    X : ndarray of shape (n_samples, n_dims)
+        Positions, demonstrations concatenated in time order when ``groups``
+        is None.
+    groups : array-like of shape (n_samples,), default=None
+        Demonstration labels. ``None`` finds the demonstrations in ``X`` by
+        the jump from one's end to the next one's start
+        (:func:`~plyds_sklearn.metrics.split_demonstrations`).
+    n_blocks : int, default=5
+        With a single demonstration, the number of contiguous blocks (of
+        equal numbers of samples, in the order of ``X``) it is cut into.
+
+    Returns
+    -------
+    labels : ndarray of int, shape (n_samples,)
+    single : bool
+        True when the labels are blocks of one demonstration.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.r_[np.linspace(5, 0, 50), np.linspace(6, 0, 50)][:, None]
+    >>> labels, single = demonstration_groups(X)
+    >>> labels.tolist() == [0] * 50 + [1] * 50, single
+    (True, False)
+    >>> labels, single = demonstration_groups(X[:10], n_blocks=2)
+    >>> labels.tolist(), single
+    ([0, 0, 0, 0, 0, 1, 1, 1, 1, 1], True)
+    """
+    n_samples = len(X)
+    if groups is None:
+        labels = np.empty(n_samples, dtype=int)
+        for label, index in enumerate(split_demonstrations(X)):
+            labels[index] = label
+    else:
+        groups = np.asarray(groups)
+        if groups.shape != (n_samples,):
+            raise ValueError(
+                f"groups must have one label per sample, shape ({n_samples},); "
+                f"got {groups.shape}."
+            )
+        labels = np.unique(groups, return_inverse=True)[1].ravel()
+    if labels.max() > 0:
+        return labels, False
+    if n_samples < 2 * n_blocks:
+        raise ValueError(
+            f"a single demonstration of {n_samples} samples is too short to cut "
+            f"into {n_blocks} blocks for cross-validation."
+        )
+    return np.arange(n_samples) * n_blocks // n_samples, True
+
+
+def demonstration_folds(X, y, labels, cv):
+    """Train/test index pairs from ``cv`` over demonstration labels.
+
+    Parameters
+    ----------
+    X, y : ndarray of shape (n_samples, n_dims)
+    labels : ndarray of shape (n_samples,)
+        From :func:`demonstration_groups`.
+    cv : int, cross-validation generator or iterable
+        An int is the number of folds of a :class:`~sklearn.model_selection.GroupKFold`
+        over the labels (at most one fold per label); anything else goes
+        through :func:`sklearn.model_selection.check_cv` and is split with
+        ``groups=labels``.
+
+    Returns
+    -------
+    folds : list of (ndarray, ndarray)
+    """
+    n_labels = int(labels.max()) + 1
+    if n_labels < 2:
+        raise ValueError("cross-validation needs at least two demonstrations or blocks.")
+    if isinstance(cv, (int, np.integer)):
+        if cv < 2:
+            raise ValueError(f"cv must be at least 2 folds; got {cv}.")
+        cv = GroupKFold(n_splits=min(int(cv), n_labels))
+    splitter = check_cv(cv)
+    return [(np.asarray(train), np.asarray(test))
+            for train, test in splitter.split(X, y, groups=labels)]
+
+
+def sampling_time(X, y, labels):
+    """The time step of demonstrations, from their positions and velocities.
+
+    Consecutive samples of a demonstration are ``dt`` apart in time, so
+    ``|x_{k+1} - x_k| = dt |(v_k + v_{k+1}) / 2|`` to second order; the
+    estimate is the median of that ratio over the steps of every
+    demonstration where the motion is faster than a tenth of its top speed
+    (slow steps are dominated by noise).
+
+    Parameters
+    ----------
+    X, y : ndarray of shape (n_samples, n_dims)
+        Positions and velocities, each demonstration in time order.
+    labels : ndarray of shape (n_samples,)
+        Demonstration of each sample (from :func:`demonstration_groups`).
+
+    Returns
+    -------
+    dt : float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0, 2, 0.01)[:, None]
+    >>> X, y = np.hstack([np.cos(t), np.sin(t)]), np.hstack([-np.sin(t), np.cos(t)])
+    >>> round(sampling_time(X, y, np.zeros(len(t), dtype=int)), 6)
+    0.01
+    """
+    ratios = []
+    for label in np.unique(labels):
+        index = np.flatnonzero(labels == label)
+        steps = np.linalg.norm(np.diff(X[index], axis=0), axis=1)
+        speeds = np.linalg.norm(0.5 * (y[index][1:] + y[index][:-1]), axis=1)
+        fast = speeds > 0.1 * speeds.max(initial=0.0)
+        ratios.append(steps[fast] / speeds[fast])
+    ratios = np.concatenate(ratios) if ratios else np.zeros(0)
+    if not ratios.size:
+        raise ValueError("cannot estimate the time step: the demonstrations do not move.")
+    return float(np.median(ratios))

@@ -1,0 +1,367 @@
+"""PolynomialDSRegressorCV: degrees and smoothing chosen over held-out demonstrations."""
+
+import warnings
+from numbers import Integral, Real
+from time import perf_counter
+
+import numpy as np
+from joblib import Parallel, delayed
+from sklearn.base import clone
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.metrics import check_scoring
+
+from ._certified_fit import data_lyapunov_starts, fit_certified_field
+from ._folds import demonstration_folds, demonstration_groups, sampling_time
+from ._polynomial import evaluate_monomials, monomial_exponents
+from ._polynomial_ds import PolynomialDSRegressor
+from ._sos import default_degrees
+from .exceptions import CertificateError
+from .metrics import make_rollout_scorer, paper_mse_scorer
+from .utils._sklearn import Interval, StrOptions, _fit_context, validate_data
+
+__all__ = ["PolynomialDSRegressorCV"]
+
+
+GRID_KEYS = ("alpha", "beta", "tube_width", "smoothing")
+
+
+def _candidates(alphas, betas, tube_widths, smoothings):
+    # ties go to the first: lower degrees, narrower tubes, stronger smoothing
+    return [{"alpha": int(a), "beta": int(b), "tube_width": float(w), "smoothing": float(s)}
+            for a in sorted(set(alphas)) for b in sorted(set(betas))
+            for w in sorted(set(tube_widths)) for s in sorted(set(smoothings), reverse=True)]
+
+
+class _FoldData:
+    """What every candidate of one fold with one tube width shares: the
+    training data with its corrective samples, the monomial features of the
+    highest degree (lower degrees are its first columns) and the data
+    V-steps of each beta (they depend on neither the field's degree nor the
+    smoothing)."""
+
+    def __init__(self, base, demos, candidates):
+        self.Z, self.Zdot, self.weights = base._training_data(*demos)
+        max_alpha = max(c["alpha"] for c in candidates)
+        self.features = evaluate_monomials(
+            self.Z, monomial_exponents(self.Z.shape[1], 1, 2 * max_alpha)
+        )
+        self.starts = {}
+        if base.lyapunov == "learned":
+            for beta in {c["beta"] for c in candidates}:
+                self.starts[beta] = data_lyapunov_starts(
+                    self.Z, self.Zdot, self.weights, beta=beta, eps=base.eps,
+                    solver=base.solver, solver_options=base.solver_options,
+                )[0]
+
+
+def _fold_scores(base, candidates, X, y, sample_weight, train, test, scorer):
+    """Fit every candidate on one fold's training demonstrations and score it
+    on the held-out ones (NaN where the fit could not be certified)."""
+    sw = None if sample_weight is None else sample_weight[train]
+    X_train, y_train, X_test, y_test = X[train], y[train], X[test], y[test]
+    scores, times, certified = [], [], []
+    shared = {}
+    for params in candidates:
+        model = clone(base).set_params(**params)
+        start = perf_counter()
+        demos = model._normalise(X_train, y_train, sw)
+        width = params["tube_width"]
+        if width not in shared:
+            same = [c for c in candidates if c["tube_width"] == width]
+            shared[width] = _FoldData(model, demos, same)
+        data = shared[width]
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                result = fit_certified_field(
+                    data.Z, data.Zdot, sample_weight=data.weights, features=data.features,
+                    lyapunov_starts=data.starts.get(params["beta"]),
+                    **model._core_options(params["alpha"], params["beta"],
+                                          params["smoothing"]),
+                )
+                model._store_fit(result, params["smoothing"], demos)
+            score = float(scorer(model, X_test, y_test))
+            certified.append(bool(result.certificate.verified))
+        except CertificateError:
+            score = np.nan
+            certified.append(False)
+        times.append(perf_counter() - start)
+        scores.append(score)
+    return np.array(scores), np.array(times), np.array(certified)
+
+
+class PolynomialDSRegressorCV(PolynomialDSRegressor):
+    """Certified polynomial field with degree and smoothing chosen by cross-validation.
+
+    Like :class:`~sklearn.linear_model.RidgeCV` for
+    :class:`~sklearn.linear_model.Ridge`: ``fit`` scores every combination of
+    ``alphas`` x ``betas`` x ``smoothings`` on demonstrations held out by
+    :class:`~sklearn.model_selection.GroupKFold`, then refits
+    :class:`PolynomialDSRegressor` with the best one on all the data. The
+    fitted estimator is a :class:`PolynomialDSRegressor` (``predict``,
+    ``rollout``, ``certificate_``, ``lyapunov_value``, ...), certified like
+    any other fit; every fold's fit is certified too.
+
+    Parameters
+    ----------
+    alphas : array-like of int or "auto", default="auto"
+        Half-degrees of the field to try (see :class:`PolynomialDSRegressor`);
+        ``"auto"`` is the automatic degree for the data's dimension
+        (:func:`~plyds_sklearn._sos.default_degrees`: 4 in 2-D, 3 in 3-D)
+        and the one below it.
+    smoothings : array-like of float, default=(1e-6, 1e-5, 1e-4)
+        Weights of the curvature prior to try.
+    betas : array-like of int or "auto", default="auto"
+        Half-degrees of the Lyapunov function to try; ``"auto"`` is the
+        automatic one for the data's dimension (2 in 2-D and 3-D).
+    tube_widths : array-like of float, default=(0.03,)
+        Widths of the tube prior (corrective samples) to try; with a rollout
+        ``scoring``, a grid such as ``(0.03, 0.08)`` adapts it to the motion.
+    cv : int, cross-validation generator or iterable, default=5
+        An int is the number of folds of a ``GroupKFold`` over the
+        demonstrations (at most one per demonstration); a splitter is called
+        with ``groups`` set to the demonstration labels.
+    scoring : str or callable, default=None
+        A scikit-learn scorer (higher is better) evaluated on each held-out
+        fold; ``None`` is the negative paper MSE of the velocities
+        (:data:`~plyds_sklearn.metrics.paper_mse_scorer`). ``"rollout"``
+        scores what a robot executes: minus the relative DTW error of
+        rollouts from each held-out demonstration's start, for twice its
+        duration (:func:`~plyds_sklearn.metrics.reproduction_errors`), with
+        the time step estimated from the data
+        (:func:`~plyds_sklearn._folds.sampling_time`); segments of a single
+        demonstration are rolled out for their own duration.
+    n_blocks : int, default=5
+        With a single demonstration, the number of contiguous segments it
+        is cut into to serve as folds.
+    n_jobs : int, default=None
+        Folds fitted in parallel by joblib (``None``: one, ``-1``: all cores).
+    lyapunov, attractor, lambda1, lambda2, tube_gain, eps, max_iter, tol, solver, solver_options, on_uncertified
+        As in :class:`PolynomialDSRegressor`, for every fit.
+
+    Attributes
+    ----------
+    alpha_, beta_, tube_width_, smoothing_ : int, int, float, float
+        The chosen hyperparameters (of the refit on all data).
+    best_score_ : float
+        Mean held-out score of the chosen combination.
+    cv_results_ : dict of ndarray
+        As :class:`~sklearn.model_selection.GridSearchCV`'s: ``params``,
+        ``param_alpha``, ``param_beta``, ``param_tube_width``, ``param_smoothing``,
+        ``split{k}_test_score``, ``mean_test_score``, ``std_test_score``,
+        ``rank_test_score``, ``mean_fit_time`` and ``certified_fraction``
+        (folds whose fit verified). A fit that could not be certified scores
+        NaN and ranks last.
+    n_splits_ : int
+        Number of folds.
+    single_demonstration_ : bool
+        True when the folds were segments of one demonstration.
+    coef_, field_exponents_, lyapunov_, certificate_, attractor_, scale_, axis_scale_, max_demo_speed_, training_loss_, fit_history_, n_features_in_
+        Of the refit, as in :class:`PolynomialDSRegressor`.
+
+    See Also
+    --------
+    PolynomialDSRegressor : One fit with given hyperparameters.
+
+    Notes
+    -----
+    ``groups`` are the demonstration labels. Without them the demonstrations
+    are found in ``X`` by the jump from one's last sample to the next one's
+    first (:func:`~plyds_sklearn.metrics.split_demonstrations`). A single
+    demonstration is cut into ``n_blocks`` contiguous segments of equal
+    length and each fold holds one out, so the score measures how well a
+    field bridges a stretch of the motion it has not seen.
+
+    What the candidates of a fold share is computed once per fold and tube
+    width: the training data with its corrective samples, the monomial
+    features of the highest degree (lower degrees are its first columns) and
+    the data V-steps of each ``beta``, which depend on neither the degree of
+    ``f`` nor the smoothing.
+
+    Examples
+    --------
+    >>> from plyds_sklearn import PolynomialDSRegressorCV
+    >>> from plyds_sklearn.datasets import load_lasa
+    >>> sine = load_lasa("Sine")
+    >>> X, y, groups = sine.data[::10], sine.target[::10], sine.groups[::10]
+    >>> model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1])
+    >>> model.fit(X, y, groups=groups).certificate_.verified
+    True
+    >>> model.alpha_ in (2, 3), len(model.cv_results_["params"])
+    (True, 4)
+    """
+
+    _parameter_constraints = {
+        **{key: value for key, value in PolynomialDSRegressor._parameter_constraints.items()
+           if key not in GRID_KEYS},
+        "alphas": ["array-like", StrOptions({"auto"})],
+        "smoothings": ["array-like"],
+        "betas": ["array-like", StrOptions({"auto"})],
+        "tube_widths": ["array-like"],
+        "cv": ["cv_object"],
+        "scoring": [str, callable, None],
+        "n_blocks": [Interval(Integral, 2, None, closed="left")],
+        "n_jobs": [Integral, None],
+    }
+
+    def __init__(
+        self,
+        alphas="auto",
+        smoothings=(1e-6, 1e-5, 1e-4),
+        betas="auto",
+        tube_widths=(0.03,),
+        *,
+        cv=5,
+        scoring=None,
+        n_blocks=5,
+        n_jobs=None,
+        lyapunov="learned",
+        attractor=None,
+        lambda1=0.0,
+        lambda2=0.0,
+        tube_gain=10.0,
+        eps=1e-2,
+        max_iter=5,
+        tol=1e-3,
+        solver="CLARABEL",
+        solver_options=None,
+        on_uncertified="raise",
+    ):
+        self.alphas = alphas
+        self.smoothings = smoothings
+        self.betas = betas
+        self.tube_widths = tube_widths
+        self.cv = cv
+        self.scoring = scoring
+        self.n_blocks = n_blocks
+        self.n_jobs = n_jobs
+        self.lyapunov = lyapunov
+        self.attractor = attractor
+        self.lambda1 = lambda1
+        self.lambda2 = lambda2
+        self.tube_gain = tube_gain
+        self.eps = eps
+        self.max_iter = max_iter
+        self.tol = tol
+        self.solver = solver
+        self.solver_options = solver_options
+        self.on_uncertified = on_uncertified
+
+    def _grid(self, n_dims):
+        auto_alpha, auto_beta = default_degrees(n_dims)
+
+        def values(name, kind, low, auto=None):
+            given = getattr(self, name)
+            if isinstance(given, str) and given == "auto" and auto is not None:
+                return auto
+            array = np.asarray(given).ravel()
+            ok = array.size and all(isinstance(v, kind) and v >= low for v in array.tolist())
+            if not ok:
+                kind_name = "real" if kind is Real else kind.__name__
+                raise ValueError(
+                    f"{name} must be a non-empty list of {kind_name} values >= {low}"
+                    f"{' or auto' if auto is not None else ''}; got {given!r}."
+                )
+            return array.tolist()
+
+        alphas = values("alphas", Integral, 1, sorted({max(auto_alpha - 1, 1), auto_alpha}))
+        return _candidates(alphas, values("betas", Integral, 1, [auto_beta]),
+                           values("tube_widths", Real, 0), values("smoothings", Real, 0))
+
+    def _scorer(self, X, y, labels):
+        if self.scoring is None:
+            return paper_mse_scorer
+        if self.scoring == "rollout":
+            # a segment of one demonstration stops short of the target
+            horizon = 1.0 if self.single_demonstration_ else 2.0
+            return make_rollout_scorer("relative_dtw", dt=sampling_time(X, y, labels),
+                                       horizon=horizon)
+        return check_scoring(self, scoring=self.scoring)
+
+    def _base_estimator(self):
+        params = {key: getattr(self, key) for key in PolynomialDSRegressor().get_params()
+                  if key not in GRID_KEYS}
+        return PolynomialDSRegressor(**params)
+
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y, groups=None, sample_weight=None):
+        """Choose the hyperparameters by cross-validation, then refit on all data.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_dims)
+            Demonstrated positions.
+        y : array-like of shape (n_samples, n_dims)
+            Demonstrated velocities.
+        groups : array-like of shape (n_samples,), default=None
+            Demonstration of each sample; ``None`` finds them in ``X`` (see
+            Notes).
+        sample_weight : array-like of shape (n_samples,), default=None
+
+        Returns
+        -------
+        self : PolynomialDSRegressorCV
+            Fitted with the best hyperparameters, certificate verified.
+        """
+        X, y = validate_data(self, X, y, multi_output=True, y_numeric=True,
+                             ensure_min_samples=2, dtype=np.float64)
+        candidates = self._grid(X.shape[1])
+        self.n_features_in_ = X.shape[1]
+        self._check_margin(max(c["beta"] for c in candidates))
+        if sample_weight is not None:
+            sample_weight = np.asarray(sample_weight, dtype=float)
+        labels, self.single_demonstration_ = demonstration_groups(
+            X, groups, n_blocks=self.n_blocks
+        )
+        folds = demonstration_folds(X, y, labels, self.cv)
+        scorer = self._scorer(X, y, labels)
+        base = self._base_estimator()
+        results = Parallel(n_jobs=self.n_jobs)(
+            delayed(_fold_scores)(base, candidates, X, y, sample_weight, train, test,
+                                  scorer)
+            for train, test in folds
+        )
+        scores = np.column_stack([r[0] for r in results])  # (n_candidates, n_splits)
+        self.cv_results_ = _cv_results(candidates, scores,
+                                       np.column_stack([r[1] for r in results]),
+                                       np.column_stack([r[2] for r in results]))
+        self.n_splits_ = len(folds)
+        mean = self.cv_results_["mean_test_score"]
+        if not np.any(np.isfinite(mean)):
+            raise CertificateError(
+                "no combination of alphas, betas and smoothings gave certified fits "
+                "on every fold; try smaller alphas or beta=1."
+            )
+        best = int(np.nanargmax(mean))
+        self.best_score_ = float(mean[best])
+        params = candidates[best]
+        self.tube_width_ = params["tube_width"]
+        demos = self._normalise(X, y, sample_weight)
+        Z, Zdot, weights = self._training_data(*demos, tube_width=self.tube_width_)
+        result = fit_certified_field(
+            Z, Zdot, sample_weight=weights,
+            **self._core_options(params["alpha"], params["beta"], params["smoothing"]),
+        )
+        return self._store_fit(result, params["smoothing"], demos)
+
+
+def _cv_results(candidates, scores, times, certified):
+    """GridSearchCV-shaped results; a candidate with a failed fold scores NaN."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows
+        mean = np.mean(scores, axis=1)
+        std = np.std(scores, axis=1)
+    order = np.argsort(np.where(np.isfinite(mean), -mean, np.inf), kind="stable")
+    rank = np.empty(len(candidates), dtype=int)
+    rank[order] = np.arange(1, len(candidates) + 1)
+    results = {
+        "params": candidates,
+        **{f"param_{key}": np.array([c[key] for c in candidates]) for key in GRID_KEYS},
+        **{f"split{k}_test_score": scores[:, k] for k in range(scores.shape[1])},
+        "mean_test_score": mean,
+        "std_test_score": std,
+        "rank_test_score": rank,
+        "mean_fit_time": times.mean(axis=1),
+        "certified_fraction": certified.mean(axis=1),
+    }
+    return results

@@ -1,0 +1,179 @@
+"""A curvature prior on polynomial fields: exact Hessian energy over a box.
+
+A polynomial of degree ``2*alpha`` fitted to narrow tubes of demonstrations is
+free between and beyond them; a ridge on monomial coefficients is a weak
+prior on the *shape* of the field. The prior here is the mean squared
+Frobenius norm of the Hessian of every component of ``f`` over a box ``B``
+around the data,
+
+    ``P(C) = sum_i mean_{z in B} |Hess f_i(z)|_F^2 = sum_i C[:, i]^T S C[:, i]``,
+
+zero on linear fields (it penalises bending, not motion). It is exact: the
+second derivatives of monomials are scaled monomials, and the mean of
+``z^p`` over a box is a product of one-dimensional moments, so ``S`` is a
+small dense matrix computed in closed form.
+"""
+
+import numpy as np
+
+from .metrics._trajectories import split_demonstrations
+
+__all__ = ["curvature_gram", "curvature_factor", "default_smoothing", "smoothing_box"]
+
+# the box of the prior reaches this fraction of the data's width beyond it
+_BOX_WIDENING = 0.1
+# smoothing="auto": this weight divided by the number of demonstrations (capped)
+_SMOOTHING_PER_DEMO = 3e-5
+_MAX_COUNTED_DEMOS = 10
+
+
+def smoothing_box(Z, widening=_BOX_WIDENING):
+    """The region of the curvature prior: the data's bounding box, widened.
+
+    Parameters
+    ----------
+    Z : ndarray of shape (n_samples, n_dims)
+        Positions (normalised coordinates). The attractor (the origin) is
+        always inside the box.
+    widening : float, default=0.1
+        Each side moves out by this fraction of the box's width on that axis.
+
+    Returns
+    -------
+    lower, upper : ndarray of shape (n_dims,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> smoothing_box(np.array([[0.2, -1.0], [1.0, 0.5]]))
+    (array([-0.1 , -1.15]), array([1.1 , 0.65]))
+    """
+    Z = np.asarray(Z, dtype=float)
+    lower = np.minimum(Z.min(axis=0), 0.0)
+    upper = np.maximum(Z.max(axis=0), 0.0)
+    width = upper - lower
+    return lower - widening * width, upper + widening * width
+
+
+def _box_moment_table(lower, upper, max_power):
+    # table[j, p] = mean over [lower_j, upper_j] of t^p
+    p = np.arange(max_power + 1)
+    lower, upper = np.asarray(lower, float)[:, None], np.asarray(upper, float)[:, None]
+    width = upper - lower
+    return (upper ** (p + 1) - lower ** (p + 1)) / ((p + 1) * width)
+
+
+def curvature_gram(exponents, lower, upper):
+    """``S`` with ``c^T S c`` the mean of ``|Hess p|_F^2`` over a box.
+
+    Parameters
+    ----------
+    exponents : ndarray of shape (n_monomials, n_dims)
+        Monomial basis of the polynomial ``p(z) = sum_k c_k z^exponents[k]``.
+    lower, upper : ndarray of shape (n_dims,)
+        The box, ``lower < upper`` on every axis.
+
+    Returns
+    -------
+    S : ndarray of shape (n_monomials, n_monomials)
+        Symmetric positive semidefinite; zero on the rows of monomials of
+        degree <= 1.
+
+    Examples
+    --------
+    On ``[0, 1]``, ``p = z^2`` has ``p'' = 2``: ``mean |p''|^2 = 4``.
+
+    >>> import numpy as np
+    >>> curvature_gram(np.array([[1], [2]]), np.zeros(1), np.ones(1))
+    array([[0., 0.],
+           [0., 4.]])
+    """
+    exponents = np.asarray(exponents, dtype=int)
+    n_monomials, n_dims = exponents.shape
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    if np.any(~(upper > lower)):
+        raise ValueError(f"the box must have upper > lower on every axis; got {lower}, {upper}")
+    max_power = max(2 * int(exponents.max(initial=0)), 0)
+    moments = _box_moment_table(lower, upper, max_power)
+    S = np.zeros((n_monomials, n_monomials))
+    for a in range(n_dims):
+        for b in range(a, n_dims):
+            # d^2 z^e / dz_a dz_b = scale * z^(e - u_a - u_b)
+            scale = exponents[:, a] * (exponents[:, b] - (a == b))
+            lowered = exponents.copy()
+            lowered[:, a] -= 1
+            lowered[:, b] -= 1
+            active = scale != 0
+            if not np.any(active):
+                continue
+            low = lowered[active]
+            mean = np.ones((low.shape[0], low.shape[0]))
+            for j in range(n_dims):
+                mean *= moments[j][low[:, None, j] + low[None, :, j]]
+            block = np.outer(scale[active], scale[active]) * mean
+            # the Frobenius norm counts an off-diagonal entry twice
+            S[np.ix_(active, active)] += block if a == b else 2.0 * block
+    return S
+
+
+def curvature_factor(exponents, lower, upper):
+    """A factor ``L`` with ``L^T L = curvature_gram(exponents, lower, upper)``.
+
+    Rows of zero weight (the null space: polynomials of degree <= 1) are
+    dropped, so ``L`` has ``rank(S)`` rows.
+
+    Returns
+    -------
+    L : ndarray of shape (rank, n_monomials)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plyds_sklearn._polynomial import monomial_exponents
+    >>> E = monomial_exponents(2, 1, 3)
+    >>> L = curvature_factor(E, -np.ones(2), np.ones(2))
+    >>> L.shape, bool(np.allclose(L.T @ L, curvature_gram(E, -np.ones(2), np.ones(2))))
+    ((7, 9), True)
+    """
+    S = curvature_gram(exponents, lower, upper)
+    values, vectors = np.linalg.eigh(S)
+    keep = values > values.max(initial=0.0) * 1e-12
+    return np.sqrt(values[keep])[:, None] * vectors[:, keep].T
+
+
+def default_smoothing(Z):
+    """The weight of the curvature prior for ``smoothing="auto"``.
+
+    ``3e-5 / n_demos``, with ``n_demos`` the number of demonstrations found
+    in ``Z`` (by the jump from one's end to the next one's start,
+    :func:`~plyds_sklearn.metrics.split_demonstrations`), at most 10. The
+    loss is a mean over samples, and the samples of one demonstration are
+    one observation of the field's shape: each further demonstration is
+    another, so the prior's weight shrinks as they accumulate, as a
+    Bayesian prior's does against a likelihood. The cap bounds the effect
+    of data given out of time order (each jump would count as a
+    demonstration). The constant was measured on the 18 LASA motions outside
+    the paper protocol's eight, with demonstrations 1-4 only (training one,
+    validating on the other three, and training three, validating on the
+    fourth): held out, ``3e-5 / n_demos`` had a geometric-mean MSE ratio to
+    LPV-DS of 0.21 from one demonstration and 0.61 from three, within 8%
+    of the best fixed value for each (see ``benchmarks/tune_defaults.py``).
+
+    Parameters
+    ----------
+    Z : ndarray of shape (n_samples, n_dims)
+        Positions, demonstrations concatenated in time order.
+
+    Returns
+    -------
+    smoothing : float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> one = np.linspace(1, 0, 50)[:, None]
+    >>> default_smoothing(one), default_smoothing(np.vstack([one, one, one]))
+    (3e-05, 1e-05)
+    """
+    n_demos = min(len(split_demonstrations(Z)), _MAX_COUNTED_DEMOS)
+    return _SMOOTHING_PER_DEMO / n_demos

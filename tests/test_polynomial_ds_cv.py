@@ -1,0 +1,126 @@
+"""PolynomialDSRegressorCV: the search over held-out demonstrations, and its refit."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from sklearn.model_selection import GroupKFold, LeaveOneGroupOut
+
+from plyds_sklearn import PolynomialDSRegressor, PolynomialDSRegressorCV
+from plyds_sklearn._folds import demonstration_folds, demonstration_groups
+from plyds_sklearn.metrics import paper_mse
+
+
+@pytest.fixture(scope="module")
+def sine(lasa):
+    motion = lasa("Sine")
+    keep = np.arange(len(motion.data)) % 4 == 0  # 250 samples per demonstration
+    return motion.data[keep], motion.target[keep], motion.groups[keep]
+
+
+def test_scores_every_candidate_on_held_out_demonstrations(sine):
+    X, y, groups = sine
+    train = groups < 5
+    model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1], cv=5)
+    model.fit(X[train], y[train], groups=groups[train])
+    results = model.cv_results_
+    assert len(results["params"]) == 4 and model.n_splits_ == 5
+    assert np.all(np.isfinite(results["mean_test_score"]))
+    assert_allclose(results["certified_fraction"], 1.0)
+    best = int(np.argmin(results["rank_test_score"]))
+    assert results["rank_test_score"][best] == 1
+    assert (model.alpha_, model.smoothing_) == (results["param_alpha"][best],
+                                                 results["param_smoothing"][best])
+    assert model.best_score_ == pytest.approx(results["mean_test_score"][best])
+
+    # one fold's score is that of a plain fit on the fold's training demonstrations
+    fold_train, fold_test = demonstration_folds(X[train], y[train], groups[train],
+                                                GroupKFold(5))[0]
+    params = results["params"][best]
+    plain = PolynomialDSRegressor(**params).fit(X[train][fold_train], y[train][fold_train])
+    expected = -paper_mse(y[train][fold_test], plain.predict(X[train][fold_test]))
+    speed2 = np.mean(np.sum(y**2, axis=1))
+    assert results["split0_test_score"][best] == pytest.approx(expected, abs=1e-5 * speed2)
+
+    # the refit is a certified PolynomialDSRegressor fit with the chosen values
+    refit = PolynomialDSRegressor(**params).fit(X[train], y[train])
+    assert model.certificate_.verified
+    assert_allclose(model.predict(X[~train]), refit.predict(X[~train]),
+                    atol=1e-4 * np.sqrt(speed2))
+    paths = model.rollout(X[~train][:1], dt=0.01, n_steps=2000)
+    assert np.linalg.norm(paths[0, -1]) < 0.5
+
+
+def test_demonstrations_found_without_groups(sine):
+    X, y, groups = sine
+    labels, single = demonstration_groups(X)
+    assert not single
+    assert_allclose(labels, groups)
+    with_groups = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5, 1e-4], betas=[1], cv=3)
+    without = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5, 1e-4], betas=[1], cv=3)
+    with_groups.fit(X, y, groups=groups)
+    without.fit(X, y)
+    assert_allclose(with_groups.cv_results_["mean_test_score"],
+                    without.cv_results_["mean_test_score"])
+
+
+def test_one_demonstration_is_cut_into_blocks(sine):
+    X, y, groups = sine
+    one = groups == 2
+    model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-5, 1e-3], betas=[1], n_blocks=4)
+    model.fit(X[one], y[one])
+    assert model.single_demonstration_ and model.n_splits_ == 4
+    assert model.certificate_.verified
+    labels, single = demonstration_groups(X[one], n_blocks=4)
+    assert single and np.all(np.diff(labels) >= 0) and np.bincount(labels).min() >= 62
+
+
+def test_splitter_and_scoring_are_honoured(sine):
+    X, y, groups = sine
+    calls = []
+
+    def neg_max_error(estimator, X_test, y_test):
+        calls.append(len(X_test))
+        return -float(np.max(np.abs(estimator.predict(X_test) - y_test)))
+
+    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5], betas=[1], cv=LeaveOneGroupOut(),
+                                    scoring=neg_max_error)
+    model.fit(X[groups < 3], y[groups < 3], groups=groups[groups < 3])
+    assert model.n_splits_ == 3 and sorted(calls) == [250, 250, 250]
+    assert model.best_score_ < 0
+
+
+@pytest.mark.parametrize("params, match", [
+    ({"alphas": []}, "alphas must be a non-empty"),
+    ({"alphas": [0]}, "alphas must be"),
+    ({"smoothings": [-1.0]}, "smoothings must be"),
+    ({"betas": [1.5]}, "betas must be"),
+])
+def test_bad_grids_are_rejected(sine, params, match):
+    X, y, _ = sine
+    with pytest.raises(ValueError, match=match):
+        PolynomialDSRegressorCV(**params).fit(X, y)
+
+
+def test_groups_of_the_wrong_length_are_rejected(sine):
+    X, y, groups = sine
+    with pytest.raises(ValueError, match="one label per sample"):
+        PolynomialDSRegressorCV(alphas=[1]).fit(X, y, groups=groups[:10])
+
+
+def test_rollout_scoring_chooses_on_held_out_rollouts(sine, lasa):
+    X, y, groups = sine
+    # the time step is recovered from positions and velocities
+    from plyds_sklearn._folds import sampling_time
+
+    motion = lasa("Sine")
+    assert sampling_time(motion.data, motion.target, motion.groups) == pytest.approx(
+        motion.dt, rel=0.05)  # 2.5% on Sine: its velocities are smoothed
+    train = groups < 4
+    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5], betas=[1],
+                                    tube_widths=[0.0, 0.05], cv=4, scoring="rollout")
+    model.fit(X[train], y[train], groups=groups[train])
+    scores = model.cv_results_["mean_test_score"]
+    assert np.all(np.isfinite(scores)) and np.all(scores < 0)
+    # the score is minus the mean relative DTW of the held-out rollouts
+    assert np.all(scores > -0.2)
+    assert model.tube_width_ in (0.0, 0.05)
