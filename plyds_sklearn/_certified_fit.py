@@ -381,7 +381,7 @@ def fit_certified_field(
     lambda2=0.0,
     sample_weight=None,
     max_iter=5,
-    tol=1e-3,
+    tol=1e-2,
     solver="CLARABEL",
     solver_options=None,
     output_scale=None,

@@ -150,9 +150,10 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         Maximum rounds of alternating refinement after the first certified
         pair: a V-step that gives the current field the largest margin, then
         an f-step, while the training loss improves.
-    tol : float, default=1e-3
-        Refinement stops when the training loss improves by less than this
-        fraction.
+    tol : float, default=1e-2
+        Refinement stops when the objective improves by less than this
+        fraction (on LASA, refinement rounds after the first improved it by
+        less than 0.5%, at the cost of two solves each).
     solver : str, default="CLARABEL"
         A cvxpy solver name for semidefinite programs. ``"CLARABEL"`` is
         called through its own interface (same solver, no cvxpy compilation);
@@ -313,7 +314,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         tube_gain=10.0,
         eps=1e-2,
         max_iter=5,
-        tol=1e-3,
+        tol=1e-2,
         solver="CLARABEL",
         solver_options=None,
         on_uncertified="raise",

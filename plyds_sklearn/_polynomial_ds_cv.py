@@ -107,8 +107,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     alphas : array-like of int or "auto", default="auto"
         Half-degrees of the field to try (see :class:`PolynomialDSRegressor`);
         ``"auto"`` is the automatic degree for the data's dimension
-        (:func:`~plyds_sklearn._sos.default_degrees`: 4 in 2-D, 3 in 3-D)
-        and the one below it.
+        (:func:`~plyds_sklearn._sos.default_degrees`: 4 in 2-D, 3 in 3-D).
     smoothings : array-like of float, default=(1e-6, 1e-5, 1e-4)
         Weights of the curvature prior to try.
     betas : array-like of int or "auto", default="auto"
@@ -117,7 +116,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     tube_widths : array-like of float, default=(0.03,)
         Widths of the tube prior (corrective samples) to try; with a rollout
         ``scoring``, a grid such as ``(0.03, 0.08)`` adapts it to the motion.
-    cv : int, cross-validation generator or iterable, default=5
+    cv : int, cross-validation generator or iterable, default=3
         An int is the number of folds of a ``GroupKFold`` over the
         demonstrations (at most one per demonstration); a splitter is called
         with ``groups`` set to the demonstration labels.
@@ -211,7 +210,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         betas="auto",
         tube_widths=(0.03,),
         *,
-        cv=5,
+        cv=3,
         scoring=None,
         n_blocks=5,
         n_jobs=None,
@@ -222,7 +221,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         tube_gain=10.0,
         eps=1e-2,
         max_iter=5,
-        tol=1e-3,
+        tol=1e-2,
         solver="CLARABEL",
         solver_options=None,
         on_uncertified="raise",
@@ -264,7 +263,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
                 )
             return array.tolist()
 
-        alphas = values("alphas", Integral, 1, sorted({max(auto_alpha - 1, 1), auto_alpha}))
+        alphas = values("alphas", Integral, 1, [auto_alpha])
         return _candidates(alphas, values("betas", Integral, 1, [auto_beta]),
                            values("tube_widths", Real, 0), values("smoothings", Real, 0))
 

@@ -66,7 +66,8 @@ def test_demonstrations_found_without_groups(sine):
 def test_one_demonstration_is_cut_into_blocks(sine):
     X, y, groups = sine
     one = groups == 2
-    model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-5, 1e-3], betas=[1], n_blocks=4)
+    model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-5, 1e-3], betas=[1], n_blocks=4,
+                                    cv=4)
     model.fit(X[one], y[one])
     assert model.single_demonstration_ and model.n_splits_ == 4
     assert model.certificate_.verified
