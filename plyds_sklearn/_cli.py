@@ -12,6 +12,16 @@ DEMO_MOTION = "Sine"
 _METHODS = ("bc", "lpvds", "plyds", "seds")
 
 
+def _degree(text):
+    # a positive half-degree, or "auto"
+    if text == "auto":
+        return text
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"a half-degree is a positive integer; got {text}")
+    return value
+
+
 def _build_parser():
     parser = argparse.ArgumentParser(
         prog="plyds",
@@ -22,10 +32,11 @@ def _build_parser():
     def add_fit_options(sub, *, motion_default):
         sub.add_argument("--motion", default=motion_default,
                          help=f"LASA motion name (default: {motion_default})")
-        sub.add_argument("--alpha", type=int, default=3,
-                         help="half-degree of the field (default: 3, degree 6)")
-        sub.add_argument("--beta", type=int, default=1,
-                         help="half-degree of the Lyapunov function (default: 1)")
+        sub.add_argument("--alpha", type=_degree, default="auto",
+                         help="half-degree of the field (default: auto, 4 in 2-D)")
+        sub.add_argument("--beta", type=_degree, default="auto",
+                         help="half-degree of the Lyapunov function (default: auto, "
+                              "2 in 2-D)")
         sub.add_argument("--lyapunov", choices=["learned", "quadratic"],
                          default="learned")
         sub.add_argument("--n-train", type=int, default=4,
@@ -36,7 +47,7 @@ def _build_parser():
         sub.add_argument("--no-plot", action="store_true", help="skip the PNG")
 
     demo = commands.add_parser(
-        "demo", help=f"fit the embedded default ({DEMO_MOTION}, alpha=3, beta=1)"
+        "demo", help=f"fit the embedded default ({DEMO_MOTION}, default estimator)"
     )
     add_fit_options(demo, motion_default=DEMO_MOTION)
     demo.add_argument("--quick", action="store_true",
@@ -55,10 +66,11 @@ def _build_parser():
              f"(default: {DEMO_MOTION})")
     simulate.add_argument("--method", choices=sorted(_METHODS), default="plyds",
                           help="estimator to fit (default: plyds)")
-    simulate.add_argument("--alpha", type=int, default=3,
-                          help="PLYDS half-degree of the field (default: 3)")
-    simulate.add_argument("--beta", type=int, default=1,
-                          help="PLYDS half-degree of the Lyapunov function (default: 1)")
+    simulate.add_argument("--alpha", type=_degree, default="auto",
+                          help="PLYDS half-degree of the field (default: auto)")
+    simulate.add_argument("--beta", type=_degree, default="auto",
+                          help="PLYDS half-degree of the Lyapunov function "
+                               "(default: auto)")
     simulate.add_argument("--n-demos", type=int, default=10,
                           help="demonstrations generated for a manipulation task "
                                "(default: 10)")
@@ -90,7 +102,7 @@ def _run_fit(args, out=None):
     out = sys.stdout if out is None else out
     from .datasets import lasa_motion_names, load_lasa
     from .exceptions import CertificateError
-    from .metrics import paper_mse
+    from .metrics import paper_mse, reproduction_errors
     from ._polynomial_ds import PolynomialDSRegressor
 
     if args.motion not in lasa_motion_names():
@@ -119,12 +131,18 @@ def _run_fit(args, out=None):
     train_mse = paper_mse(motion.target[train], model.predict(motion.data[train]))
     test_mse = paper_mse(motion.target[~train], model.predict(motion.data[~train]))
     cert = model.certificate_
-    print(f"PolynomialDSRegressor(alpha={alpha}, beta={args.beta}, "
-          f"lyapunov={args.lyapunov!r})", file=out)
+    held_out = [motion.demos[k].pos for k in range(args.n_train, n_demos)]
+    rollouts = reproduction_errors(model, held_out, dt=motion.dt)
+    print(f"PolynomialDSRegressor(alpha={model.alpha_}, beta={model.beta_}, "
+          f"lyapunov={args.lyapunov!r}), smoothing {model.smoothing_:.2g}", file=out)
     print(f"fit time           {fit_time:.3f} s", file=out)
     print(f"train velocity MSE {train_mse:.3f} (mm/s)^2  [1/(2N) sum |error|^2]",
           file=out)
     print(f"test velocity MSE  {test_mse:.3f} (mm/s)^2", file=out)
+    print(f"test rollouts      from the {len(held_out)} held-out starts: relative DTW "
+          f"{np.mean(rollouts['relative_dtw']):.4f}, rollout MSE "
+          f"{np.mean(rollouts['mse']):.2f} mm^2, final distance to the target "
+          f"{np.max(rollouts['final_error']):.3f} mm (max)", file=out)
     print(f"certificate        {'VERIFIED' if cert.verified else 'NOT VERIFIED'}: "
           f"{cert.message}", file=out)
     print(f"Lyapunov function  {model.lyapunov_.path}", file=out)
@@ -134,7 +152,8 @@ def _run_fit(args, out=None):
         ax = plot_field(
             model, [d.pos for d in motion.demos],
             grid_size=50 if args.quick else 80,
-            title=f"{args.motion}: certified PLYDS field (alpha={alpha}, beta={args.beta})",
+            title=f"{args.motion}: certified PLYDS field (alpha={model.alpha_}, "
+                  f"beta={model.beta_})",
         )
         _save_plot(ax, args.out, out)
     return 0

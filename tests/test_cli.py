@@ -7,7 +7,7 @@ def test_demo_prints_figures_and_writes_png(tmp_path, capsys):
     out = tmp_path / "demo.png"
     assert main(["demo", "--quick", "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    for expected in ("fit time", "train velocity MSE", "test velocity MSE",
+    for expected in ("fit time", "train velocity MSE", "test velocity MSE", "test rollouts",
                      "certificate        VERIFIED"):
         assert expected in text
     assert out.stat().st_size > 10_000

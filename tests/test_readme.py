@@ -17,4 +17,4 @@ def test_readme_python_example_runs(capsys):
     for block in blocks:
         exec(compile(block, str(README), "exec"), namespace)
     out = capsys.readouterr().out
-    assert "(1, 1001, 2)" in out and "True" in out
+    assert "(1, 2001, 2)" in out and "True" in out
