@@ -15,6 +15,7 @@ from plyds_sklearn import (
     BCRegressor,
     LPVDSRegressor,
     PolynomialDSRegressor,
+    PolynomialDSRegressorCV,
     PolynomialLSRegressor,
     SEDSRegressor,
 )
@@ -27,6 +28,8 @@ ESTIMATORS = [
     BCRegressor(hidden_layer_sizes=(16,), learning_rate_init=1e-2, max_iter=50,
                 random_state=0),
     PolynomialLSRegressor(alpha=1),
+    PolynomialDSRegressorCV(alphas=[1], smoothings=[1e-4, 1e-3], betas=[1], cv=2,
+                            n_blocks=2),
 ]
 # each estimator's own hyperparameter grid for GridSearchCV
 GRIDS = {
@@ -35,6 +38,7 @@ GRIDS = {
     "LPVDSRegressor": {"n_components": [1, 2]},
     "BCRegressor": {"hidden_layer_sizes": [(8,), (16,)]},
     "PolynomialLSRegressor": {"alpha": [1, 2]},
+    "PolynomialDSRegressorCV": {"smoothings": [[1e-4], [1e-3]]},
 }
 
 # A dynamical system maps positions to velocities of the same dimension, so
@@ -86,9 +90,14 @@ EXPECTED_FAILED_CHECKS["check_regressors_train"] = _Y_SHAPE
 _HALF_DEGREE_ALPHA = (PolynomialDSRegressor, PolynomialLSRegressor)
 
 
+def _has_half_degree_alpha(estimator):
+    # (the CV estimator has alphas, a grid, and no alpha)
+    return isinstance(estimator, _HALF_DEGREE_ALPHA) and "alpha" in estimator.get_params()
+
+
 def _expected_failed_checks(estimator):
     expected = dict(EXPECTED_FAILED_CHECKS)
-    if isinstance(estimator, _HALF_DEGREE_ALPHA):
+    if _has_half_degree_alpha(estimator):
         expected["check_regressors_train"] = (
             _Y_SHAPE + "; it also sets alpha = 0.01, taking alpha for a penalty, "
             "while here alpha is the integer half-degree of the polynomial"
@@ -114,7 +123,7 @@ def test_expected_failures_fail_for_the_stated_reason(estimator):
     assert set(failed) == set(_expected_failed_checks(estimator))
     for name, exc in failed.items():
         text = f"{exc} {exc.__cause__ or ''} {exc.__context__ or ''}"
-        if name == "check_regressors_train" and isinstance(estimator, _HALF_DEGREE_ALPHA):
+        if name == "check_regressors_train" and _has_half_degree_alpha(estimator):
             assert "'alpha' parameter" in text
         else:
             assert "same shape as X" in text, (name, text)
