@@ -24,8 +24,8 @@ except ImportError as exc:  # pybullet missing: nothing to record the demos on
 
 if data is not None:
     train = data.groups < 6
-    # a 3-D degree-4 field with a little ridge: the demonstrations cover a thin tube
-    model = PolynomialDSRegressor(alpha=2, lambda2=1e-3)
+    # in 3-D the defaults are alpha=3, beta=2; the priors tame the thin tube
+    model = PolynomialDSRegressor()
     model.fit(data.data[train], data.target[train])
     mse = paper_mse(data.target[~train], model.predict(data.data[~train]))
     print(f"certified: {model.certificate_.verified}; held-out MSE {mse:.0f} (mm/s)^2")

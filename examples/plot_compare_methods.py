@@ -23,7 +23,7 @@ train = motion.groups < 4
 # and the network train 4 times faster on 1000 samples than on 4000
 X, y = motion.data[train][::4], motion.target[train][::4]
 models = {
-    "PLYDS": PolynomialDSRegressor(alpha=3),
+    "PLYDS": PolynomialDSRegressor(),
     "SEDS": SEDSRegressor(n_components=4, max_iter=150, random_state=0),
     "LPV-DS": LPVDSRegressor(n_components=4, random_state=0),
     "BC": BCRegressor(hidden_layer_sizes=(64, 64), max_iter=150, random_state=0),

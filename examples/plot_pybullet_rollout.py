@@ -26,7 +26,7 @@ except ImportError as exc:
 
 if arm is not None:
     motion = load_lasa("Worm")
-    policy = PolynomialDSRegressor(alpha=3).fit(motion.data, motion.target)
+    policy = PolynomialDSRegressor().fit(motion.data, motion.target)
     plane = TaskSpaceMap.lasa()  # the vertical plane x = 0.5 m, 4 mm per mm
     start = motion.demos[0].pos[0]
     calm = run_policy(policy, start, arm=arm, task_map=plane, duration=8.0)

@@ -19,7 +19,7 @@ from plyds_sklearn.plotting import plot_field
 motion = load_lasa("Sine")
 train = motion.groups < 4
 
-model = PolynomialDSRegressor(alpha=3, beta=1)
+model = PolynomialDSRegressor()  # alpha=4, beta=2 in 2-D; curvature and tube priors
 model.fit(motion.data[train], motion.target[train])
 print(model.certificate_.message)
 
@@ -30,7 +30,7 @@ print(f"held-out velocity MSE: {test_mse:.2f} (mm/s)^2")
 # The learned field, its rollouts and the Lyapunov level sets. Rollouts cap
 # the speed at twice the fastest demonstration, which only rescales time.
 ax = plot_field(model, [demo.pos for demo in motion.demos],
-                title="Sine: certified polynomial field (degree 6)")
+                title=f"Sine: certified polynomial field (degree {2 * model.alpha_})")
 plt.show()
 
 # %%

@@ -20,6 +20,7 @@ from ._polynomial_ds_cv import PolynomialDSRegressorCV
 from ._sos import Certificate
 from .baselines import BCRegressor, LPVDSRegressor, PolynomialLSRegressor, SEDSRegressor
 from .exceptions import CertificateError
+from ._verify import verify_certificate
 
 __version__ = "0.1.0"
 
@@ -35,4 +36,5 @@ __all__ = [
     "QuadraticCertificate",
     "SEDSRegressor",
     "__version__",
+    "verify_certificate",
 ]

@@ -7,6 +7,8 @@ from a ``_normalised_velocity(Z)`` hook, and integrates rollouts. An
 estimator then writes only its own mathematics.
 """
 
+import warnings
+
 import numpy as np
 from sklearn.utils import check_array
 
@@ -35,6 +37,30 @@ class DynamicalSystemMixin:
     ``scale_``, ``max_demo_speed_``, ``n_features_in_`` and, for DataFrames,
     ``feature_names_in_``.
     """
+
+    def __getstate__(self):
+        from . import __version__
+
+        state = super().__getstate__()
+        state = dict(state) if isinstance(state, dict) else state
+        if isinstance(state, dict) and hasattr(self, "n_features_in_"):
+            state["_plyds_version"] = __version__
+        return state
+
+    def __setstate__(self, state):
+        from . import __version__
+
+        if isinstance(state, dict):
+            pickled = state.pop("_plyds_version", __version__)
+            if pickled != __version__:
+                warnings.warn(
+                    f"this {type(self).__name__} was pickled by plyds-sklearn {pickled} "
+                    f"and is loaded by {__version__}; its predictions use this "
+                    "version's code: re-check its certificate with "
+                    "plyds_sklearn.verify_certificate(model), or refit it.",
+                    UserWarning, stacklevel=2,
+                )
+        super().__setstate__(state)
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
@@ -71,6 +97,11 @@ class DynamicalSystemMixin:
                     f"attractor must be a finite point with {X.shape[1]} coordinates "
                     f"(one per column of X); got {self.attractor!r}."
                 )
+        if X.shape[0] > 1 and not np.any(np.ptp(X, axis=0) > 0):
+            raise ValueError(
+                "every position in X is the same point: a velocity field cannot be "
+                "learned from one position (the demonstrations do not move)."
+            )
         scale = float(np.max(np.abs(X - attractor)))
         if not scale > 0:
             raise ValueError(

@@ -13,8 +13,9 @@ It alternates convex steps on the bilinear decrease condition:
    certified field) is the start instead;
 3. refinement: a V-step giving the current field the largest margin
    (:func:`~._lyapunov.lyapunov_margin_program`; the current field stays
-   feasible), then an f-step, while the training loss improves. The loss
-   never increases along the way.
+   feasible), then an f-step, while the f-step's objective (the loss plus
+   the curvature prior and the elastic net) improves. It never increases
+   along the way.
 
 Every candidate pair is verified by :func:`~._sos.verify_certificate` after
 its solve, whatever the solver's status, and only verified pairs are kept.
@@ -69,7 +70,7 @@ class CertifiedField:
     structure : DecreaseStructure
         Monomial bases of ``f``, ``V`` and the decrease Gram matrix.
     training_loss : float
-        Weighted ``1/2 mean |f(z) - zdot|^2`` on the training data.
+        Weighted ``1/2 mean |f(z) - zdot|^2`` on the samples fitted.
     lyapunov_path : str
         How ``V`` was obtained: ``"quadratic"`` or ``"data (beta=k)"``, with
         ``"+refined"`` when refinement lowered the loss.
@@ -410,7 +411,7 @@ def fit_certified_field(
     max_iter : int, default=5
         Maximum rounds of (margin V-step, f-step) refinement.
     tol : float, default=1e-3
-        Refinement stops when the loss improves by less than this fraction.
+        Refinement stops when the objective improves by less than this fraction.
     solver : str, default="CLARABEL"
     solver_options : dict, default=None
     output_scale : ndarray of shape (n_dims,), default=None
@@ -422,7 +423,7 @@ def fit_certified_field(
     Returns
     -------
     result : CertifiedField
-        The verified pair with the lowest training loss; if no pair verified,
+        The verified pair with the lowest objective; if no pair verified,
         the last one tried, with ``certificate.verified`` False.
     """
     Z = np.asarray(Z, dtype=float)
@@ -444,7 +445,7 @@ def fit_certified_field(
     best, last = None, None
 
     def consider(Q, path):
-        # f-step for Q; keep the pair if it verifies and lowers the loss
+        # f-step for Q; keep the pair if it verifies and lowers the objective
         nonlocal best, last
         attempt = fitter.field_step(Q, f"f-step ({path})")
         if attempt is None:

@@ -24,6 +24,7 @@ import numpy as np
 from scipy import sparse
 
 __all__ = [
+    "check_solver",
     "ConicProgram",
     "ConicSolution",
     "ProgramBuilder",
@@ -218,6 +219,65 @@ class ProgramBuilder:
             b=np.concatenate(b_parts),
             cones=cones,
         )
+
+
+# cvxpy solvers that handle semidefinite cones
+_SDP_SOLVERS = ("CLARABEL", "SCS", "MOSEK", "CVXOPT", "COPT", "SDPA")
+
+
+def check_solver(solver, solver_options=None):
+    """Reject an unknown or missing solver, or unknown Clarabel settings, before any work.
+
+    Parameters
+    ----------
+    solver : str
+        A cvxpy solver name for semidefinite programs.
+    solver_options : dict, default=None
+        With ``solver="CLARABEL"`` (Clarabel's own interface) the keys must be
+        Clarabel settings; other solvers take cvxpy ``solve`` keywords, which
+        cvxpy checks.
+
+    Raises
+    ------
+    ValueError
+        The message lists what is valid.
+
+    Examples
+    --------
+    >>> check_solver("CLARABEL", {"max_iter": 50})
+    >>> check_solver("NO_SUCH_SOLVER")
+    Traceback (most recent call last):
+    ...
+    ValueError: solver='NO_SUCH_SOLVER' is not a semidefinite solver cvxpy knows; ...
+    """
+    name = str(solver).upper()
+    if name not in _SDP_SOLVERS:
+        raise ValueError(
+            f"solver={solver!r} is not a semidefinite solver cvxpy knows; use one of "
+            f"{', '.join(_SDP_SOLVERS)} (installed here: {', '.join(_installed_sdp_solvers())})."
+        )
+    if name != "CLARABEL" and name not in _installed_sdp_solvers():
+        raise ValueError(
+            f"solver={solver!r} is not installed; installed semidefinite solvers: "
+            f"{', '.join(_installed_sdp_solvers())}."
+        )
+    if name == "CLARABEL" and solver_options:
+        import clarabel
+
+        valid = sorted(key for key in dir(clarabel.DefaultSettings()) if not key.startswith("_")
+                       and key != "default")
+        unknown = sorted(set(solver_options) - set(valid))
+        if unknown:
+            raise ValueError(
+                f"unknown Clarabel setting(s) {', '.join(map(repr, unknown))} in "
+                f"solver_options; valid settings: {', '.join(valid)}."
+            )
+
+
+def _installed_sdp_solvers():
+    import cvxpy as cp
+
+    return [name for name in _SDP_SOLVERS if name in cp.installed_solvers()]
 
 
 def solve_conic(program, solver="CLARABEL", *, backend=None, solver_options=None):

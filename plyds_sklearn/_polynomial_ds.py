@@ -10,6 +10,7 @@ from sklearn.exceptions import ConvergenceWarning
 
 from ._base import DynamicalSystemMixin
 from ._certified_fit import fit_certified_field
+from ._conic import check_solver
 from ._lyapunov import lyapunov_gradients, lyapunov_values
 from ._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
 from ._smoothness import default_smoothing
@@ -24,6 +25,8 @@ __all__ = ["PolynomialDSRegressor", "PolynomialLyapunov"]
 # a coordinate that barely moves is scaled as if it spanned this fraction of
 # the largest one, not blown up
 _MIN_AXIS_RATIO = 1e-2
+# version of the layout of to_dict(); from_dict reads only this one
+_EXPORT_FORMAT_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -361,6 +364,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         CertificateError
             The certificate did not verify (unless ``on_uncertified="warn"``).
         """
+        check_solver(self.solver, self.solver_options)
         demos = self._normalise(X, y, sample_weight)
         alpha, beta = default_degrees(self.n_features_in_, self.alpha, self.beta)
         self._check_margin(beta)
@@ -465,6 +469,145 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     def _axis_coordinates(self, X):
         return self._validate_positions(X) / self._axis_ratio()
 
+    def to_dict(self):
+        """The fitted model as plain numbers and lists (JSON-serialisable).
+
+        Everything a numpy-only controller needs to evaluate ``f`` and ``V``
+        and to re-check the certificate, with no import of this package. In
+        the user's units, with ``z = (x - attractor) / axis_scale``:
+
+        - ``xdot = axis_scale * (prod_j z_j ** field_exponents[k, j]) @ coef``
+          (a sum over the monomials ``k``; one column of ``coef`` per axis);
+        - ``V = m^T lyapunov_gram m`` with ``m_k = prod_j z_j ** lyapunov_exponents[k, j]``;
+        - the certificate: ``-(grad_z V . f(z)) = w^T decrease_gram w`` with
+          ``w`` the monomials ``gram_exponents``, coefficient by coefficient,
+          ``lyapunov_gram`` and ``decrease_gram`` positive definite.
+
+        Returns
+        -------
+        data : dict
+            Keys ``format``, ``format_version``, ``package_version``,
+            ``params`` (the constructor's, JSON-safe ones), ``attractor``,
+            ``scale``, ``axis_scale``, ``max_demo_speed``, ``field_exponents``,
+            ``coef``, ``lyapunov_exponents``, ``lyapunov_gram``,
+            ``lyapunov_path``, ``gram_exponents``, ``decrease_gram``, ``eps``,
+            ``smoothing``, ``training_loss``.
+
+        See Also
+        --------
+        from_dict : The inverse; it re-checks the certificate.
+
+        Examples
+        --------
+        >>> import json
+        >>> import numpy as np
+        >>> from plyds_sklearn import PolynomialDSRegressor
+        >>> from plyds_sklearn.datasets import load_lasa
+        >>> sine = load_lasa("Sine")
+        >>> model = PolynomialDSRegressor(alpha=2, beta=1).fit(sine.data, sine.target)
+        >>> data = json.loads(json.dumps(model.to_dict()))
+        >>> # a numpy-only controller
+        >>> x = sine.data[:3]
+        >>> z = (x - data["attractor"]) / data["axis_scale"]
+        >>> monomials = np.prod(z[:, None, :] ** np.array(data["field_exponents"]), axis=2)
+        >>> xdot = data["axis_scale"] * (monomials @ np.array(data["coef"]))
+        >>> bool(np.allclose(xdot, model.predict(x)))
+        True
+        >>> PolynomialDSRegressor.from_dict(data).certificate_.verified
+        True
+        """
+        check_is_fitted(self)
+        from . import __version__
+
+        params = {key: value for key, value in self.get_params(deep=False).items()
+                  if value is None or isinstance(value, (bool, int, float, str))}
+        if self.attractor is not None:
+            params["attractor"] = np.asarray(self.attractor, dtype=float).tolist()
+        cert = self.certificate_
+        return {
+            "format": "plyds-sklearn PolynomialDSRegressor",
+            "format_version": _EXPORT_FORMAT_VERSION,
+            "package_version": __version__,
+            "params": params,
+            "attractor": self.attractor_.tolist(),
+            "scale": float(self.scale_),
+            "axis_scale": self.axis_scale_.tolist(),
+            "max_demo_speed": float(self.max_demo_speed_),
+            "field_exponents": self.field_exponents_.tolist(),
+            "coef": self.coef_.tolist(),
+            "lyapunov_exponents": self.lyapunov_.exponents.tolist(),
+            "lyapunov_gram": self.lyapunov_.gram.tolist(),
+            "lyapunov_path": self.lyapunov_.path,
+            "gram_exponents": np.asarray(cert.gram_exponents).tolist(),
+            "decrease_gram": np.asarray(cert.gram).tolist(),
+            "eps": float(cert.eps),
+            "smoothing": float(self.smoothing_),
+            "training_loss": float(self.training_loss_),
+        }
+
+    @classmethod
+    def from_dict(cls, data):
+        """A fitted model from :meth:`to_dict`'s output, its certificate re-checked.
+
+        Parameters
+        ----------
+        data : dict
+            As returned by :meth:`to_dict` (possibly through JSON).
+
+        Returns
+        -------
+        model : PolynomialDSRegressor
+            Fitted; ``certificate_`` is computed anew by
+            :func:`~plyds_sklearn.verify_certificate`.
+
+        Raises
+        ------
+        ValueError
+            ``data`` is not such a dict, or of a format version this package
+            does not read.
+        CertificateError
+            The certificate of the model described does not verify.
+        """
+        from ._verify import verify_certificate
+
+        if not isinstance(data, dict) or data.get("format") != (
+                "plyds-sklearn PolynomialDSRegressor"):
+            raise ValueError("data is not a PolynomialDSRegressor exported by to_dict().")
+        if data.get("format_version") != _EXPORT_FORMAT_VERSION:
+            raise ValueError(
+                f"data has export format version {data.get('format_version')!r} (written "
+                f"by plyds-sklearn {data.get('package_version')}); this version reads "
+                f"format {_EXPORT_FORMAT_VERSION}: export it again with the version "
+                "that wrote it, or refit."
+            )
+        model = cls(**{key: value for key, value in data["params"].items()
+                       if key in cls().get_params()})
+        model.attractor_ = np.asarray(data["attractor"], dtype=float)
+        model.scale_ = float(data["scale"])
+        model.axis_scale_ = np.asarray(data["axis_scale"], dtype=float)
+        model.max_demo_speed_ = float(data["max_demo_speed"])
+        model.n_features_in_ = len(model.attractor_)
+        model.field_exponents_ = np.asarray(data["field_exponents"], dtype=int)
+        model.coef_ = np.asarray(data["coef"], dtype=float)
+        model.lyapunov_ = PolynomialLyapunov(
+            gram=np.asarray(data["lyapunov_gram"], dtype=float),
+            exponents=np.asarray(data["lyapunov_exponents"], dtype=int),
+            path=str(data["lyapunov_path"]),
+        )
+        model.alpha_ = int(model.field_exponents_.sum(axis=1).max()) // 2
+        model.beta_ = int(model.lyapunov_.exponents.sum(axis=1).max())
+        model.smoothing_ = float(data["smoothing"])
+        model.training_loss_ = float(data["training_loss"])
+        model.fit_history_ = []
+        model.certificate_ = _certificate_stub(data)
+        model.certificate_ = verify_certificate(model)
+        if not model.certificate_.verified:
+            raise CertificateError(
+                f"the exported model's certificate does not verify: "
+                f"{model.certificate_.message}"
+            )
+        return model
+
     def lyapunov_value(self, X):
         """The Lyapunov function ``V`` at positions ``X`` (units of ``X``).
 
@@ -533,6 +676,20 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
             "V = " + format_polynomial(*expanded, names, precision=precision)
         )
         return "\n".join(lines)
+
+
+def _certificate_stub(data):
+    # the exported G and its basis, to be re-checked by verify_certificate
+    from ._sos import Certificate
+
+    return Certificate(
+        verified=False, lyapunov_min_eigenvalue=float("nan"),
+        gram_min_eigenvalue=float("nan"), decrease_rate=0.0,
+        matching_residual=float("nan"), top_degree_residual=float("nan"),
+        gram=np.asarray(data["decrease_gram"], dtype=float),
+        gram_exponents=np.asarray(data["gram_exponents"], dtype=int),
+        eps=float(data["eps"]), message="not yet verified",
+    )
 
 
 def _expand_gram(exponents, gram):

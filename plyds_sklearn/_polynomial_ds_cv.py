@@ -11,6 +11,7 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import check_scoring
 
 from ._certified_fit import data_lyapunov_starts, fit_certified_field
+from ._conic import check_solver
 from ._folds import demonstration_folds, demonstration_groups, sampling_time
 from ._polynomial import evaluate_monomials, monomial_exponents
 from ._polynomial_ds import PolynomialDSRegressor
@@ -302,6 +303,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self : PolynomialDSRegressorCV
             Fitted with the best hyperparameters, certificate verified.
         """
+        check_solver(self.solver, self.solver_options)
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True,
                              ensure_min_samples=2, dtype=np.float64)
         candidates = self._grid(X.shape[1])

@@ -10,7 +10,13 @@ from sklearn.mixture import GaussianMixture
 
 from .._base import DynamicalSystemMixin, rms_speed
 from .._certified_fit import regression_factor
-from .._conic import ProgramBuilder, solve_conic, triangle_indices, triangle_to_matrix
+from .._conic import (
+    ProgramBuilder,
+    check_solver,
+    solve_conic,
+    triangle_indices,
+    triangle_to_matrix,
+)
 from .._lyapunov import lyapunov_data_program
 from .._mixture import (
     mixture_linear_velocity,
@@ -207,6 +213,7 @@ class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         CertificateError
             If a convex step fails or the checked certificate does not hold.
         """
+        check_solver(self.solver, self.solver_options)
         Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
         n_dims = Z.shape[1]
         if self.eps * n_dims >= 1:
