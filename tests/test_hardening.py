@@ -328,3 +328,24 @@ def test_a_solver_exception_is_reported(data, monkeypatch):
     monkeypatch.setattr(cvxpy.Problem, "solve", broken)
     with pytest.raises(CertificateError, match="the solver crashed"):
         PolynomialDSRegressor(alpha=1, beta=1, solver="SCS").fit(*data)
+
+
+_PREDICT_CHILD = """
+import pickle, sys
+import joblib
+path, X = pickle.loads(sys.stdin.buffer.read())
+sys.stdout.buffer.write(pickle.dumps(joblib.load(path).predict(X)))
+"""
+
+
+@pytest.mark.parametrize("name", list(FAST))
+def test_a_saved_model_predicts_the_same_in_another_process(name, data, tmp_path):
+    import joblib
+
+    model = clone(FAST[name]).fit(*data)
+    path = tmp_path / "model.joblib"
+    joblib.dump(model, path)
+    result = subprocess.run([sys.executable, "-c", _PREDICT_CHILD],
+                            input=pickle.dumps((str(path), data[0])),
+                            capture_output=True, check=True)
+    assert_allclose(pickle.loads(result.stdout), model.predict(data[0]), rtol=0, atol=0)
