@@ -70,7 +70,8 @@ from plyds_sklearn.metrics import (
 
 PAPER_MOTIONS = ["GShape", "PShape", "Sine", "Worm", "Angle", "CShape", "NShape",
                  "DoubleBendedLine"]
-METHODS = ["PLYDS", "PLYDS-CV", "SEDS", "LPV-DS", "BC"]
+METHODS = ["PLYDS", "PLYDS-CV", "PLYDS-CV-rollout", "SEDS", "LPV-DS", "BC"]
+DEFAULT_METHODS = ["PLYDS", "PLYDS-CV", "SEDS", "LPV-DS", "BC"]
 # the summaries give each method's geometric-mean ratio to this one
 REFERENCE_METHOD = "LPV-DS"
 EXPERIMENTS = ["paper", "ds-opt", "one-demo", "degree", "ablation", "lyapunov", "noise",
@@ -89,6 +90,11 @@ def make_methods(quick, select, grid_methods=()):
         "PLYDS": (PolynomialDSRegressor(), None),
         "PLYDS-CV": (PolynomialDSRegressorCV(alphas=(3, 4), smoothings=(1e-5, 1e-4))
                      if quick else PolynomialDSRegressorCV(), None),
+        # the same search scored by held-out rollouts, over two tube widths
+        "PLYDS-CV-rollout": (PolynomialDSRegressorCV(
+            alphas=(3,), smoothings=(1e-5,), tube_widths=(0.03, 0.06), scoring="rollout")
+            if quick else PolynomialDSRegressorCV(tube_widths=(0.03, 0.06),
+                                                  scoring="rollout"), None),
         "SEDS": (SEDSRegressor(max_iter=100 if quick else 500, random_state=0),
                  {"n_components": [3, 5]}),
         "LPV-DS": (LPVDSRegressor(random_state=0), {"n_components": [3, 5, 7]}),
@@ -458,7 +464,7 @@ def main(argv=None):
         prog="python -m benchmarks.lasa", description=__doc__.splitlines()[0]
     )
     parser.add_argument("experiment", choices=EXPERIMENTS)
-    parser.add_argument("--methods", nargs="+", default=METHODS, choices=METHODS)
+    parser.add_argument("--methods", nargs="+", default=DEFAULT_METHODS, choices=METHODS)
     parser.add_argument("--motions", nargs="+", default=None)
     parser.add_argument("--n-splits", type=int, default=None)
     parser.add_argument("--n-jobs", type=int, default=1)

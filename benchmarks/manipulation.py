@@ -39,7 +39,7 @@ from plyds_sklearn.metrics import (
     rollout_mse,
 )
 
-from .lasa import METHODS, _certified, _takes_groups, make_methods, summarise, write_csv
+from .lasa import DEFAULT_METHODS, METHODS, _certified, _takes_groups, make_methods, summarise, write_csv
 
 PUSH = (0.0, 0.08, 0.0)  # 8 cm sideways, after 2 s
 
@@ -172,7 +172,7 @@ def main(argv=None):
     )
     parser.add_argument("--tasks", nargs="+", default=manipulation_task_names(),
                         choices=manipulation_task_names())
-    parser.add_argument("--methods", nargs="+", default=METHODS, choices=METHODS)
+    parser.add_argument("--methods", nargs="+", default=DEFAULT_METHODS, choices=METHODS)
     parser.add_argument("--n-demos", type=int, default=50)
     parser.add_argument("--n-samples", type=int, default=250,
                         help="samples per demonstration (default 250; the paper's "
