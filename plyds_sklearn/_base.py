@@ -97,15 +97,15 @@ class DynamicalSystemMixin:
                     f"attractor must be a finite point with {X.shape[1]} coordinates "
                     f"(one per column of X); got {self.attractor!r}."
                 )
-        if X.shape[0] > 1 and not np.any(np.ptp(X, axis=0) > 0):
-            raise ValueError(
-                "every position in X is the same point: a velocity field cannot be "
-                "learned from one position (the demonstrations do not move)."
-            )
         scale = float(np.max(np.abs(X - attractor)))
         if not scale > 0:
             raise ValueError(
                 "every position in X is at the attractor: there is no motion to learn."
+            )
+        if not np.any(np.ptp(X, axis=0) > 0):
+            raise ValueError(
+                "every position in X is the same point: a velocity field cannot be "
+                "learned from one position (the demonstrations do not move)."
             )
         self.attractor_ = attractor
         self.scale_ = scale

@@ -276,8 +276,12 @@ def test_other_cvxpy_solver(lasa):
 
 def test_solver_failure_raises_certificate_error(spiral_demos):
     X, y, _ = spiral_demos
-    with pytest.raises(CertificateError, match="every solve failed"):
-        PolynomialDSRegressor(alpha=1, solver="OSQP").fit(X, y)  # no SDP support
+    # a solver without semidefinite cones is refused before any work
+    with pytest.raises(ValueError, match="not a semidefinite solver"):
+        PolynomialDSRegressor(alpha=1, solver="OSQP").fit(X, y)
+    # every solve stopping at the iteration limit ends in a clear error
+    with pytest.raises(CertificateError, match="every solve failed.*MaxIterations"):
+        PolynomialDSRegressor(alpha=1, solver_options={"max_iter": 1}).fit(X, y)
 
 
 def test_unverified_certificate_raises_or_warns(spiral_demos, monkeypatch):
