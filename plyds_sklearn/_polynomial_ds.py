@@ -14,7 +14,7 @@ from ._conic import check_solver
 from ._lyapunov import lyapunov_gradients, lyapunov_values
 from ._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
 from ._smoothness import default_smoothing
-from ._sos import default_degrees
+from ._sos import default_degrees, unverified_certificate
 from ._tube import corrective_samples
 from .exceptions import CertificateError
 from .utils._sklearn import Interval, StrOptions, _fit_context, check_is_fitted
@@ -599,7 +599,10 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         model.smoothing_ = float(data["smoothing"])
         model.training_loss_ = float(data["training_loss"])
         model.fit_history_ = []
-        model.certificate_ = _certificate_stub(data)
+        # the exported G, checked (not trusted) by verify_certificate
+        model.certificate_ = unverified_certificate(
+            "not yet verified", gram=data["decrease_gram"],
+            gram_exponents=data["gram_exponents"], eps=data["eps"])
         model.certificate_ = verify_certificate(model)
         if not model.certificate_.verified:
             raise CertificateError(
@@ -676,20 +679,6 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
             "V = " + format_polynomial(*expanded, names, precision=precision)
         )
         return "\n".join(lines)
-
-
-def _certificate_stub(data):
-    # the exported G and its basis, to be re-checked by verify_certificate
-    from ._sos import Certificate
-
-    return Certificate(
-        verified=False, lyapunov_min_eigenvalue=float("nan"),
-        gram_min_eigenvalue=float("nan"), decrease_rate=0.0,
-        matching_residual=float("nan"), top_degree_residual=float("nan"),
-        gram=np.asarray(data["decrease_gram"], dtype=float),
-        gram_exponents=np.asarray(data["gram_exponents"], dtype=int),
-        eps=float(data["eps"]), message="not yet verified",
-    )
 
 
 def _expand_gram(exponents, gram):

@@ -42,6 +42,7 @@ __all__ = [
     "DecreaseStructure",
     "decrease_structure",
     "gram_margins",
+    "unverified_certificate",
     "verify_certificate",
 ]
 
@@ -273,6 +274,19 @@ class Certificate:
     gram_exponents: np.ndarray
     eps: float
     message: str
+
+
+def unverified_certificate(message, *, gram=None, gram_exponents=None, eps=float("nan")):
+    """A :class:`Certificate` that proves nothing (``verified`` False), with a reason."""
+    return Certificate(
+        verified=False, lyapunov_min_eigenvalue=float("nan"),
+        gram_min_eigenvalue=float("nan"), decrease_rate=0.0,
+        matching_residual=float("nan"), top_degree_residual=float("nan"),
+        gram=np.zeros((0, 0)) if gram is None else np.asarray(gram, dtype=float),
+        gram_exponents=np.zeros((0, 0), dtype=int) if gram_exponents is None
+        else np.asarray(gram_exponents, dtype=int),
+        eps=float(eps), message=message,
+    )
 
 
 def verify_certificate(structure, lyapunov_gram, coef, gram, *, eps, rtol=1e-9):

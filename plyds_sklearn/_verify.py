@@ -3,7 +3,7 @@
 import numpy as np
 
 from ._mixture import verify_quadratic_certificate
-from ._sos import Certificate, decrease_structure
+from ._sos import decrease_structure, unverified_certificate
 from ._sos import verify_certificate as _verify_sos
 from .utils._sklearn import check_is_fitted
 
@@ -11,13 +11,7 @@ __all__ = ["verify_certificate"]
 
 
 def _failed(message, exponents):
-    return Certificate(
-        verified=False, lyapunov_min_eigenvalue=float("nan"),
-        gram_min_eigenvalue=float("nan"), decrease_rate=0.0,
-        matching_residual=float("nan"), top_degree_residual=float("nan"),
-        gram=np.zeros((0, 0)), gram_exponents=exponents, eps=float("nan"),
-        message="not verified: " + message,
-    )
+    return unverified_certificate("not verified: " + message, gram_exponents=exponents)
 
 
 def _verify_polynomial(estimator):
