@@ -310,3 +310,46 @@ def test_random_stable_systems_give_certified_models_that_converge(system):
     grid = rng.uniform(-30 * extent, 30 * extent, size=(50, X.shape[1]))
     assert np.all(np.isfinite(model.predict(grid)))
     assert np.all(model.lyapunov_derivative(grid) < 0)
+
+
+@pytest.mark.parametrize("options, status", [
+    ({"max_iter": 1}, "MaxIterations"),
+    ({"time_limit": 1e-9}, "MaxTime"),
+])
+def test_solver_trouble_ends_in_a_clear_error(options, status, data):
+    with pytest.raises(CertificateError, match=f"{status}.*Try"):
+        PolynomialDSRegressor(alpha=2, beta=1, solver_options=options).fit(*data)
+    with pytest.raises(CertificateError, match=status):
+        LPVDSRegressor(n_components=2, random_state=0, solver_options=options).fit(*data)
+
+
+def test_a_solver_exception_is_reported(data, monkeypatch):
+    import cvxpy
+
+    def broken(self, *args, **kwargs):
+        raise cvxpy.error.SolverError("the solver crashed")
+
+    monkeypatch.setattr(cvxpy.Problem, "solve", broken)
+    with pytest.raises(CertificateError, match="the solver crashed"):
+        PolynomialDSRegressor(alpha=1, beta=1, solver="SCS").fit(*data)
+
+
+_PREDICT_CHILD = """
+import pickle, sys
+import joblib
+path, X = pickle.loads(sys.stdin.buffer.read())
+sys.stdout.buffer.write(pickle.dumps(joblib.load(path).predict(X)))
+"""
+
+
+@pytest.mark.parametrize("name", list(FAST))
+def test_a_saved_model_predicts_the_same_in_another_process(name, data, tmp_path):
+    import joblib
+
+    model = clone(FAST[name]).fit(*data)
+    path = tmp_path / "model.joblib"
+    joblib.dump(model, path)
+    result = subprocess.run([sys.executable, "-c", _PREDICT_CHILD],
+                            input=pickle.dumps((str(path), data[0])),
+                            capture_output=True, check=True)
+    assert_allclose(pickle.loads(result.stdout), model.predict(data[0]), rtol=0, atol=0)
