@@ -45,6 +45,8 @@ CONFIGS = {
                 {"beta": 2, "tube_width": 0.03, "tube_gain": 5},
                 {"beta": 2, "tube_width": 0.03, "tube_gain": 20},
                 {"alpha": 3, "beta": 2, "tube_width": 0.03}],
+    "tube": [{"tube_width": 0.03, "tube_gain": 10}, {"tube_width": 0.05, "tube_gain": 6},
+             {"tube_width": 0.06, "tube_gain": 5}, {"tube_width": 0.08, "tube_gain": 4}],
     "default": [{}],
 }
 

@@ -132,13 +132,13 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         number of demonstrations found in ``X`` (at most 10; see
         :func:`~plyds_sklearn._smoothness.default_smoothing`);
         :class:`PolynomialDSRegressorCV` chooses it by cross-validation.
-    tube_width : float, default=0.03
+    tube_width : float, default=0.05
         Corrective samples: each sample is copied at this distance (a
         fraction of the data's largest extent) on every side, perpendicular
         to its velocity, with the velocity plus a pull back toward the
         motion, so that rollouts from starts beside the demonstrations
         return to them. ``0`` disables them.
-    tube_gain : float, default=10.0
+    tube_gain : float, default=6.0
         Rate of the pull of the corrective samples: a copy's velocity gains
         ``tube_gain * speed * displacement / extent`` back toward its
         sample.
@@ -313,8 +313,8 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         lambda1=0.0,
         lambda2=0.0,
         smoothing="auto",
-        tube_width=0.03,
-        tube_gain=10.0,
+        tube_width=0.05,
+        tube_gain=6.0,
         eps=1e-2,
         max_iter=5,
         tol=1e-2,

@@ -114,7 +114,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     betas : array-like of int or "auto", default="auto"
         Half-degrees of the Lyapunov function to try; ``"auto"`` is the
         automatic one for the data's dimension (2 in 2-D and 3-D).
-    tube_widths : array-like of float, default=(0.03,)
+    tube_widths : array-like of float, default=(0.05,)
         Widths of the tube prior (corrective samples) to try; with a rollout
         ``scoring``, a grid such as ``(0.03, 0.08)`` adapts it to the motion.
     cv : int, cross-validation generator or iterable, default=3
@@ -209,7 +209,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         alphas="auto",
         smoothings=(1e-6, 1e-5, 1e-4),
         betas="auto",
-        tube_widths=(0.03,),
+        tube_widths=(0.05,),
         *,
         cv=3,
         scoring=None,
@@ -219,7 +219,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         attractor=None,
         lambda1=0.0,
         lambda2=0.0,
-        tube_gain=10.0,
+        tube_gain=6.0,
         eps=1e-2,
         max_iter=5,
         tol=1e-2,
