@@ -10,15 +10,13 @@ estimator then writes only its own mathematics.
 import warnings
 
 import numpy as np
-from sklearn.utils import check_array
 
-from ._rollout import rk4_rollout
+from ._rollout import check_rollout_arguments, rk4_rollout
 from .utils._sklearn import check_is_fitted, validate_data
 
 __all__ = ["DynamicalSystemMixin", "rms_speed"]
 
 # rollouts cap the speed at this multiple of the fastest demonstrated speed
-_ROLLOUT_SPEED_FACTOR = 2.0
 
 
 def rms_speed(velocities, weights):
@@ -179,20 +177,8 @@ class DynamicalSystemMixin:
             Positions at times ``0, dt, ..., n_steps * dt``.
         """
         check_is_fitted(self)
-        X0 = check_array(np.atleast_2d(X0), dtype=np.float64, input_name="X0")
-        if X0.shape[1] != self.n_features_in_:
-            raise ValueError(
-                f"X0 has {X0.shape[1]} coordinates, but {type(self).__name__} was "
-                f"fitted on {self.n_features_in_}."
-            )
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number; got {dt!r}.")
-        if int(n_steps) != n_steps or n_steps < 1:
-            raise ValueError(f"n_steps must be a positive integer; got {n_steps!r}.")
-        if max_speed is None:
-            max_speed = _ROLLOUT_SPEED_FACTOR * self.max_demo_speed_
-        if not max_speed > 0:
-            raise ValueError(f"max_speed must be positive; got {max_speed!r}.")
-        return rk4_rollout(
-            self._velocity, X0, dt=float(dt), n_steps=int(n_steps), max_speed=max_speed
+        X0, dt, n_steps, max_speed = check_rollout_arguments(
+            X0, dt, n_steps, max_speed, n_dims=self.n_features_in_,
+            owner=type(self).__name__, demo_speed=self.max_demo_speed_,
         )
+        return rk4_rollout(self._velocity, X0, dt=dt, n_steps=n_steps, max_speed=max_speed)

@@ -86,6 +86,13 @@ def _build_parser():
                           help="seconds per rollout (default: 12, 20 for 3-D tasks)")
     simulate.add_argument("--push", action="store_true",
                           help="push the end effector 8 cm sideways after 1.5 s")
+    simulate.add_argument("--obstacle", type=float, nargs="+", default=None,
+                          metavar="C",
+                          help="a ball to avoid: its centre's policy coordinates (mm from "
+                               "the target, one per dimension) then its radius, e.g. "
+                               "--obstacle -20 5 4; the policy runs behind a SafetyFilter")
+    simulate.add_argument("--obstacle-margin", type=float, default=0.0,
+                          help="clearance kept around the obstacle (mm, default: 0)")
     simulate.add_argument("--frames", default=None,
                           help="folder for camera frames rendered by pybullet "
                                "(of the first rollout)")
@@ -214,6 +221,10 @@ def _run_simulate(args, out=None):
               file=sys.stderr)
         return 2
     train = data.groups < n_train
+    obstacle, error = _obstacle(args, data.data.shape[1])
+    if error:
+        print(f"plyds: {error}", file=sys.stderr)
+        return 2
     if args.model:
         with open(args.model, "rb") as file:
             model = pickle.load(file)
@@ -235,18 +246,33 @@ def _run_simulate(args, out=None):
           f"{paper_mse(data.target[~train], model.predict(data.data[~train])):.3f} "
           "(mm/s)^2", file=out)
 
+    policy = model
+    if obstacle is not None:
+        from .safety import SafetyFilter
+
+        try:
+            policy = SafetyFilter(model, [obstacle], margin=args.obstacle_margin)
+            policy.predict(data.data[:1])
+        except ValueError as exc:
+            print(f"plyds: {exc}", file=sys.stderr)
+            return 2
+        print(f"obstacle           {obstacle!r}, avoided by a SafetyFilter", file=out)
+
     # 8 cm along the world y axis: sideways for the 3-D tasks, and within the
     # LASA plane (whose first axis is y)
     pushes = [Push(time=1.5, displacement=(0.0, 0.08, 0.0))] if args.push else []
     rollouts = []
     with PandaArm() as arm:
         for i in range(n_train, n_demos):
-            result = run_policy(model, data.demos[i].pos[0], arm=arm, task_map=task_map,
+            result = run_policy(policy, data.demos[i].pos[0], arm=arm, task_map=task_map,
                                 duration=duration, pushes=pushes)
             rollouts.append(result)
             status = "reached" if result.reached else "NOT reached"
             extra = (f", recovered {result.recovery_time:.2f} s after the push"
                      if result.recovered else "")
+            if obstacle is not None:
+                clearance = obstacle.barrier(result.policy_position).min()
+                extra += f", closest to the obstacle's surface {clearance:.2f} mm"
             print(f"demo {i}: final error {1e3 * result.final_error:.2f} mm ({status} "
                   f"1 cm at {result.reach_time:.2f} s{extra})", file=out)
         if args.frames:
@@ -261,6 +287,23 @@ def _run_simulate(args, out=None):
                             title=f"{args.motion}: {type(model).__name__} on the Panda")
         _save_plot(ax, args.out, out)
     return 0 if reached == len(rollouts) else 1
+
+
+def _obstacle(args, n_dims):
+    # (Sphere or None, error message or None) from --obstacle
+    if args.obstacle is None:
+        return None, None
+    from .safety import Sphere
+
+    if len(args.obstacle) != n_dims + 1:
+        return None, (f"--obstacle takes {n_dims} centre coordinates and a radius; got "
+                      f"{len(args.obstacle)} numbers")
+    if not args.obstacle_margin >= 0:
+        return None, f"--obstacle-margin must be >= 0; got {args.obstacle_margin}"
+    try:
+        return Sphere(args.obstacle[:-1], args.obstacle[-1]), None
+    except ValueError as exc:
+        return None, str(exc)
 
 
 def _write_frames(arm, result, folder, out, n_frames=12):

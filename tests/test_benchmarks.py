@@ -96,3 +96,17 @@ def test_quick_manipulation_protocol_runs_policies_on_the_arm(lasa_benchmark, tm
         assert float(row["test_rollout_mse"]) > 0 and float(row["arm_rollout_mse"]) > 0
     table = (tmp_path / "manipulation.md").read_text()
     assert "| pick_and_place | PLYDS |" in table and "On the arm" in table
+
+
+def test_quick_safety_benchmark_keeps_every_rollout_safe(lasa_benchmark, tmp_path, capsys):
+    import benchmarks.safety
+
+    assert benchmarks.safety.main(["--quick", "--methods", "PLYDS", "LPV-DS",
+                                   "--out", str(tmp_path)]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "safety.csv")))
+    assert {r["method"] for r in rows} == {"PLYDS", "LPV-DS"}
+    for row in rows:
+        assert float(row["safe"]) == 1.0 and float(row["min_clearance"]) >= 0
+        assert 0.0 <= float(row["reached"]) <= 1.0
+        assert float(row["step_extra_near_us"]) > 0
+    assert "| **all** | PLYDS |" in capsys.readouterr().out

@@ -1,3 +1,5 @@
+import re
+
 import pytest
 
 from plyds_sklearn._cli import main
@@ -48,6 +50,28 @@ def test_simulate_runs_the_policy_on_the_arm(tmp_path, capsys):
     assert main(["simulate", "--motion", "Sine", "--n-train", "5", "--duration", "8",
                  "--model", str(model), "--no-plot"]) == 0
     assert "loaded PolynomialDSRegressor" in capsys.readouterr().out
+
+
+def test_simulate_avoids_an_obstacle(capsys):
+    pytest.importorskip("pybullet")
+    assert main(["simulate", "--motion", "Sine", "--n-train", "5", "--duration", "8",
+                 "--obstacle", "-35.6", "-6.2", "4", "--no-plot"]) == 0
+    text = capsys.readouterr().out
+    assert "avoided by a SafetyFilter" in text and text.count("closest to the obstacle") == 2
+    clearances = [float(line.split("surface ")[1].split(" mm")[0])
+                  for line in text.splitlines() if "surface" in line]
+    assert min(clearances) >= 0
+
+
+@pytest.mark.parametrize("numbers, message", [
+    (["1", "2"], "takes 2 centre coordinates and a radius"),
+    (["1", "2", "-3"], "radius must be a positive"),
+    (["0", "0", "4"], "target .*lies inside"),
+])
+def test_simulate_rejects_bad_obstacles(capsys, numbers, message):
+    assert main(["simulate", "--motion", "Sine", "--n-train", "5", "--no-plot",
+                 "--obstacle", *numbers]) == 2
+    assert re.search(message, capsys.readouterr().err)
 
 
 def test_simulate_unknown_motion(capsys):

@@ -19,6 +19,7 @@ from plyds_sklearn import (
     PolynomialLSRegressor,
     SEDSRegressor,
 )
+from plyds_sklearn.safety import SafetyFilter
 
 # small, fast instances of every estimator (one table, as in imbalanced-learn)
 ESTIMATORS = [
@@ -30,6 +31,7 @@ ESTIMATORS = [
     PolynomialLSRegressor(alpha=1),
     PolynomialDSRegressorCV(alphas=[1], smoothings=[1e-4, 1e-3], betas=[1], cv=2,
                             n_blocks=2),
+    SafetyFilter(PolynomialDSRegressor(alpha=1)),
 ]
 # each estimator's own hyperparameter grid for GridSearchCV
 GRIDS = {
@@ -39,6 +41,7 @@ GRIDS = {
     "BCRegressor": {"hidden_layer_sizes": [(8,), (16,)]},
     "PolynomialLSRegressor": {"alpha": [1, 2]},
     "PolynomialDSRegressorCV": {"smoothings": [[1e-4], [1e-3]]},
+    "SafetyFilter": {"policy__alpha": [1, 2]},
 }
 
 # A dynamical system maps positions to velocities of the same dimension, so
@@ -208,8 +211,10 @@ def test_shared_validation_errors(estimator, demos):
         clone(estimator).fit(np.where(X > 2, np.nan, X), y)
     with pytest.raises(ValueError, match="zero everywhere"):
         clone(estimator).fit(X, np.zeros_like(y))
+    # a SafetyFilter passes the policy's own parameters on
+    prefix = "policy__" if isinstance(estimator, SafetyFilter) else ""
     with pytest.raises(ValueError, match="attractor must be a finite point"):
-        clone(estimator).set_params(attractor=[0.0]).fit(X, y)
+        clone(estimator).set_params(**{f"{prefix}attractor": [0.0]}).fit(X, y)
 
 
 @pytest.mark.parametrize("estimator", ESTIMATORS, ids=lambda est: type(est).__name__)

@@ -103,6 +103,36 @@ class PandaArm:
         self.reset_joints(_REST_POSTURE)
         self.down_orientation_ = _DOWN.copy()
 
+    def add_ball(self, center, radius, rgba=(0.85, 0.2, 0.2, 0.6)):
+        """Draw a ball in the scene (visual only: nothing collides with it).
+
+        Obstacles are the policy's business (:mod:`plyds_sklearn.safety`);
+        the ball shows them in :meth:`render`. A ball already drawn at the
+        same place and size is not drawn twice.
+
+        Parameters
+        ----------
+        center : array-like of shape (3,)
+            World position (m).
+        radius : float
+            Radius (m).
+        rgba : tuple of 4 floats, default=(0.85, 0.2, 0.2, 0.6)
+
+        Returns
+        -------
+        body : int
+            The pybullet body id.
+        """
+        key = (tuple(np.round(np.asarray(center, dtype=float), 9)), round(float(radius), 9))
+        balls = self.__dict__.setdefault("_balls", {})
+        if key not in balls:
+            p, cid = self._p, self._client
+            shape = p.createVisualShape(p.GEOM_SPHERE, radius=float(radius),
+                                        rgbaColor=list(rgba), physicsClientId=cid)
+            balls[key] = p.createMultiBody(baseMass=0, baseVisualShapeIndex=shape,
+                                           basePosition=list(key[0]), physicsClientId=cid)
+        return balls[key]
+
     # -- lifecycle -----------------------------------------------------------
     def close(self):
         """Disconnect the physics client (idempotent)."""

@@ -11,8 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._base import _ROLLOUT_SPEED_FACTOR, DynamicalSystemMixin
-from .._rollout import speed_limited
+from .._base import DynamicalSystemMixin
+from .._rollout import ROLLOUT_SPEED_FACTOR, speed_limited
+from ..safety import SafetyFilter, Sphere
 from ._workspace import TaskSpaceMap
 
 __all__ = ["Push", "ArmRollout", "run_policy"]
@@ -177,13 +178,15 @@ def _velocity_function(estimator, start):
     passes one finite row of the fitted dimension.
     """
     estimator.predict(start[None])  # not fitted or wrong dimension: raise here
+    if isinstance(estimator, SafetyFilter):
+        return estimator.velocity_function()
     if isinstance(estimator, DynamicalSystemMixin):
         return estimator._velocity
     return estimator.predict
 
 
 def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
-               max_speed=None, tol=0.01):
+               max_speed=None, tol=0.01, obstacles=()):
     """Drive the arm with a fitted velocity field, closed loop, from ``start``.
 
     Parameters
@@ -208,6 +211,12 @@ def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
         no cap otherwise. The cap rescales time only.
     tol : float, default=0.01
         Distance (m) to the target that counts as reached.
+    obstacles : sequence of Obstacle, default=()
+        Obstacles in the policy's coordinates: the policy is wrapped in a
+        :class:`~plyds_sklearn.safety.SafetyFilter` with its default settings
+        (pass a ``SafetyFilter`` as ``estimator`` to choose them, e.g. a
+        ``margin`` for the arm's tracking error), and the spheres are drawn
+        in the scene (:meth:`PandaArm.add_ball`).
 
     Returns
     -------
@@ -247,8 +256,16 @@ def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
             raise TypeError(f"pushes must be Push objects; got {type(push).__name__}.")
     if max_speed is None:
         demo_speed = getattr(estimator, "max_demo_speed_", None)
-        max_speed = np.inf if demo_speed is None else _ROLLOUT_SPEED_FACTOR * demo_speed
+        max_speed = np.inf if demo_speed is None else ROLLOUT_SPEED_FACTOR * demo_speed
 
+    obstacles = tuple(obstacles)
+    if obstacles:
+        estimator = SafetyFilter(estimator, obstacles)
+    if isinstance(estimator, SafetyFilter):
+        for obstacle in estimator.obstacles:
+            if isinstance(obstacle, Sphere):
+                arm.add_ball(task_map.to_world(obstacle.center)[0],
+                             obstacle.radius * task_map.scale)
     velocity_of = _velocity_function(estimator, start)
     arm.move_to(task_map.to_world(start)[0])
     n_steps = int(round(duration / arm.time_step))

@@ -201,6 +201,42 @@ def test_3d_policy_reaches_the_target_from_every_demo_start(arm, pick_and_place)
         assert result.final_error < 0.01, result.final_error
 
 
+def _ball_on_path(demos, fraction=0.4, radius=0.08):
+    from plyds_sklearn.safety import Sphere
+
+    mean = np.mean([d.pos for d in demos], axis=0)
+    extent = np.ptp(np.vstack([d.pos for d in demos]), axis=0).max()
+    return Sphere(mean[int(fraction * (len(mean) - 1))], radius * extent)
+
+
+def test_arm_avoids_a_ball_on_the_demonstrated_path(arm, sine_policy):
+    sine, policy = sine_policy
+    ball = _ball_on_path(sine.demos)
+    lasa_map = TaskSpaceMap.lasa()
+    for demo in sine.demos[::3]:
+        plain = run_policy(policy, demo.pos[0], arm=arm, task_map=lasa_map, duration=8.0)
+        assert ball.barrier(plain.policy_position).min() < 0  # the path runs through it
+        safe = run_policy(policy, demo.pos[0], arm=arm, task_map=lasa_map, duration=8.0,
+                          obstacles=[ball])
+        assert ball.barrier(safe.policy_position).min() >= 0
+        assert safe.reached
+
+
+def test_arm_avoids_a_ball_in_3d(arm, pick_and_place):
+    from plyds_sklearn.safety import SafetyFilter
+
+    policy = PolynomialDSRegressor(alpha=2, lambda2=1e-3)
+    policy.fit(pick_and_place.data, pick_and_place.target)
+    ball = _ball_on_path(pick_and_place.demos)
+    # 2 mm of margin for the arm's tracking error (the policy is in mm)
+    safe = SafetyFilter(policy, [ball], margin=2.0)
+    for demo in pick_and_place.demos[:2]:
+        result = run_policy(safe, demo.pos[0], arm=arm,
+                            task_map=pick_and_place.workspace_map, duration=20.0)
+        assert ball.barrier(result.policy_position).min() >= 0
+        assert result.final_error < 0.01
+
+
 def test_thin_3d_demos_fit_through_the_regularised_retry(pick_and_place):
     # degree 6 on four thin 3-D paths: Clarabel's first factorisation fails
     # (without the priors, which regularise the problem enough to need no retry)

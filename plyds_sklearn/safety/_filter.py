@@ -1,0 +1,323 @@
+"""SafetyFilter: a fitted policy's velocity, minimally changed to avoid obstacles."""
+
+import numbers
+
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin, clone
+from sklearn.utils import check_array
+
+from .._base import DynamicalSystemMixin
+from .._rollout import check_rollout_arguments, speed_limited
+from ..utils._sklearn import HasMethods, Interval, StrOptions, _fit_context, check_is_fitted
+from ._obstacles import Obstacle
+from ._qp import BarrierQP, escape_velocity, filter_velocities
+
+__all__ = ["SafetyFilter"]
+
+
+def _attribute(policy, name):
+    """A fitted attribute of the policy, or of a pipeline's last step; None if absent."""
+    value = getattr(policy, name, None)
+    if value is None and hasattr(policy, "steps"):
+        value = getattr(policy.steps[-1][1], name, None)
+    return value
+
+
+class SafetyFilter(RegressorMixin, BaseEstimator):
+    """Obstacle avoidance for any fitted policy, by control barrier functions.
+
+    At each position ``x`` the filter returns the velocity closest to the
+    policy's ``u_ref = f(x)`` that satisfies, for every obstacle ``j`` with
+    barrier ``h_j`` (:mod:`plyds_sklearn.safety` obstacles: ``h_j >= 0``
+    outside),::
+
+        grad h_j(x) . u >= -gamma * h_j(x),
+
+    a small quadratic program: the projection onto one half-space in closed
+    form when one constraint binds, OSQP (set up once, warm-started) when
+    several do. Far from the obstacles (every constraint slack, outside the
+    escape region) the filter returns the policy's velocity exactly.
+
+    Safety: the barriers are convex, so an explicit Euler step of length
+    ``dt`` with ``gamma * dt <= 1`` never enters an obstacle
+    (``h(x + dt u) >= (1 - gamma dt) h(x)``); :meth:`rollout` integrates that
+    way. Convergence: far from the obstacles the motion is the policy's, so
+    a certified policy still converges; near one, a policy that pushes
+    straight into it would stall on its surface (the barrier and the policy
+    cancel), so an *escape* term slides the reference along the surface
+    before the QP (``escape``, ``escape_distance``; it changes only the
+    reference, never the constraints). The benchmark
+    ``python -m benchmarks.safety`` reports how often rollouts reach the
+    target; no convergence proof is claimed with obstacles.
+
+    Parameters
+    ----------
+    policy : estimator
+        A velocity field with ``predict``: any estimator of this package or a
+        pipeline ending in one. Used as it is if already fitted; :meth:`fit`
+        fits a clone of it.
+    obstacles : sequence of Obstacle, default=()
+        :class:`Sphere`, :class:`Ellipsoid`, :class:`Box`, in the policy's
+        coordinates.
+    gamma : float or "auto", default="auto"
+        Rate of the barrier condition, in ``1 / time`` of the policy's
+        velocities: the approach speed toward an obstacle is limited to
+        ``gamma * h``. ``"auto"`` is the policy's fastest demonstrated speed
+        divided by the smallest obstacle's size, so that a motion at full
+        speed starts to yield about one obstacle size from the surface.
+    margin : float, default=0.0
+        Distance added to every obstacle's half-widths (policy units): room
+        for tracking error of the robot that executes the velocity.
+    escape : float, default=1.0
+        Gain of the tangential escape term (``0`` turns it off).
+    escape_distance : float, default=1.0
+        Reach of the escape term from an obstacle's surface, in units of its
+        size.
+
+    Attributes
+    ----------
+    policy_ : estimator
+        The fitted policy (set by :meth:`fit`; before it, the ``policy``
+        given, if fitted, is used).
+    n_features_in_ : int
+        Dimension of the positions.
+
+    See Also
+    --------
+    Sphere, Ellipsoid, Box : the obstacles.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plyds_sklearn import PolynomialDSRegressor
+    >>> from plyds_sklearn.datasets import load_lasa
+    >>> from plyds_sklearn.safety import SafetyFilter, Sphere
+    >>> sine = load_lasa("Sine")
+    >>> policy = PolynomialDSRegressor().fit(sine.data, sine.target)
+    >>> disc = Sphere(sine.demos[0].pos[400], 4.0)
+    >>> safe = SafetyFilter(policy, [disc])
+    >>> paths = safe.rollout(sine.demos[0].pos[0], dt=sine.dt, n_steps=2000)
+    >>> bool(np.all(disc.barrier(paths[0]) >= 0))
+    True
+    """
+
+    _parameter_constraints = {
+        "policy": [HasMethods(["predict"])],
+        "obstacles": ["array-like", list, tuple],
+        "gamma": [Interval(numbers.Real, 0, None, closed="neither"), StrOptions({"auto"})],
+        "margin": [Interval(numbers.Real, 0, None, closed="left")],
+        "escape": [Interval(numbers.Real, 0, None, closed="left")],
+        "escape_distance": [Interval(numbers.Real, 0, None, closed="neither")],
+    }
+
+    def __init__(self, policy, obstacles=(), *, gamma="auto", margin=0.0, escape=1.0,
+                 escape_distance=1.0):
+        self.policy = policy
+        self.obstacles = obstacles
+        self.gamma = gamma
+        self.margin = margin
+        self.escape = escape
+        self.escape_distance = escape_distance
+
+    @_fit_context(prefer_skip_nested_validation=False)
+    def fit(self, X, y, sample_weight=None, **fit_params):
+        """Fit a clone of ``policy`` on ``(X, y)`` and check the obstacles against it.
+
+        Parameters
+        ----------
+        X, y : array-like of shape (n_samples, n_dims)
+            Demonstrated positions and velocities.
+        sample_weight : array-like of shape (n_samples,), default=None
+            Passed to the policy's ``fit`` when given.
+        **fit_params : dict
+            Passed to the policy's ``fit``.
+
+        Returns
+        -------
+        self : SafetyFilter
+        """
+        if sample_weight is not None:
+            fit_params["sample_weight"] = sample_weight
+        self.policy_ = clone(self.policy).fit(X, y, **fit_params)
+        self._setup()
+        return self
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        # a velocity per position, as the policies (DynamicalSystemMixin)
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = False
+        return tags
+
+    def __sklearn_is_fitted__(self):
+        if hasattr(self, "policy_"):
+            return True
+        try:
+            check_is_fitted(self.policy)
+        except Exception:  # noqa: BLE001 - any "not fitted" signal
+            return False
+        return True
+
+    @property
+    def n_features_in_(self):
+        return self._fitted_policy().n_features_in_
+
+    def _fitted_policy(self):
+        if hasattr(self, "policy_"):
+            return self.policy_
+        check_is_fitted(self.policy)
+        return self.policy
+
+    def _setup(self):
+        """Validated ``(policy, obstacles, gamma, sizes)``; raise on bad obstacles."""
+        self._validate_params()
+        policy = self._fitted_policy()
+        obstacles = tuple(self.obstacles)
+        n_dims = policy.n_features_in_
+        for j, obstacle in enumerate(obstacles):
+            if not isinstance(obstacle, Obstacle):
+                raise TypeError(
+                    f"obstacles must be Sphere, Ellipsoid or Box objects; obstacles[{j}] "
+                    f"is a {type(obstacle).__name__}."
+                )
+            if obstacle.n_dims != n_dims:
+                raise ValueError(
+                    f"obstacles[{j}] is {obstacle.n_dims}-D but the policy's positions "
+                    f"are {n_dims}-D."
+                )
+        target = _attribute(policy, "attractor_")
+        if target is not None:
+            for j, obstacle in enumerate(obstacles):
+                if obstacle.contains(target[None], self.margin)[0]:
+                    raise ValueError(
+                        f"the policy's target {np.asarray(target).tolist()} lies inside "
+                        f"obstacles[{j}] = {obstacle!r} (margin {self.margin:g}): no safe "
+                        "motion can reach it; move the obstacle or the target."
+                    )
+        sizes = np.array([o.size + self.margin for o in obstacles])
+        if self.gamma == "auto":
+            speed = _attribute(policy, "max_demo_speed_")
+            if speed is None:
+                raise ValueError(
+                    "gamma='auto' needs the policy's max_demo_speed_ (estimators of this "
+                    f"package have it; {type(policy).__name__} has not): give gamma as a "
+                    "number (1 / time)."
+                )
+            gamma = speed / sizes.min() if len(sizes) else 1.0
+        else:
+            gamma = float(self.gamma)
+        return policy, obstacles, float(gamma), sizes
+
+    def _barriers(self, X, obstacles):
+        H = np.empty((X.shape[0], len(obstacles)))
+        G = np.empty((X.shape[0], len(obstacles), X.shape[1]))
+        for j, obstacle in enumerate(obstacles):
+            H[:, j], G[:, j] = obstacle.barrier_and_gradient(X, self.margin)
+        return H, G
+
+    def _filtered(self, X, U_ref, setup, qp=None):
+        _, obstacles, gamma, sizes = setup
+        if not obstacles:
+            return U_ref
+        H, G = self._barriers(X, obstacles)
+        reference = U_ref + escape_velocity(U_ref, H, G, sizes, gain=self.escape,
+                                            distance=self.escape_distance)
+        return filter_velocities(reference, H, G, gamma, qp)[0]
+
+    def predict(self, X):
+        """The filtered velocity at each position.
+
+        Inside an obstacle (``h < 0``) the constraint asks for ``grad h . u >=
+        gamma |h|``: the velocity leads out.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_dims)
+
+        Returns
+        -------
+        y : ndarray of shape (n_samples, n_dims)
+        """
+        setup = self._setup()
+        U_ref = setup[0].predict(X)
+        X = check_array(X, dtype=np.float64)
+        return self._filtered(X, np.asarray(U_ref, dtype=float), setup)
+
+    def velocity_function(self):
+        """A fast ``x -> u`` for one state at a time (a control loop's step).
+
+        The checks run once here; the returned function skips them, and
+        reuses one OSQP workspace. It takes and returns arrays of shape
+        ``(n_dims,)``.
+
+        Returns
+        -------
+        step : callable
+        """
+        setup = self._setup()
+        policy = setup[0]
+        fast = policy._velocity if isinstance(policy, DynamicalSystemMixin) else policy.predict
+        qp = BarrierQP(policy.n_features_in_, len(setup[1])) if len(setup[1]) > 1 else None
+
+        def step(x):
+            x = np.asarray(x, dtype=float).reshape(1, -1)
+            return self._filtered(x, np.asarray(fast(x), dtype=float), setup, qp)[0]
+
+        return step
+
+    def rollout(self, X0, *, dt, n_steps, max_speed=None):
+        """Integrate the filtered field from start positions (explicit Euler).
+
+        Euler, not the Runge-Kutta of the policies' own ``rollout``: with
+        convex barriers and ``gamma * dt <= 1`` each Euler step provably stays
+        outside every obstacle (the speed limit only scales ``u`` down, which
+        keeps the constraint).
+
+        Parameters
+        ----------
+        X0 : array-like of shape (n_starts, n_dims) or (n_dims,)
+            Start positions, outside every obstacle.
+        dt : float
+            Time step; ``gamma * dt`` must be at most 1.
+        n_steps : int
+        max_speed : float, default=None
+            Speed limit; ``None`` means twice the policy's fastest
+            demonstrated speed (no limit if it has none).
+
+        Returns
+        -------
+        paths : ndarray of shape (n_starts, n_steps + 1, n_dims)
+
+        Raises
+        ------
+        ValueError
+            If a start lies inside an obstacle, or ``gamma * dt > 1``.
+        """
+        setup = self._setup()
+        policy, obstacles, gamma, _ = setup
+        X, dt, n_steps, max_speed = check_rollout_arguments(
+            X0, dt, n_steps, max_speed, n_dims=policy.n_features_in_,
+            owner=type(policy).__name__, demo_speed=_attribute(policy, "max_demo_speed_"),
+        )
+        if obstacles and gamma * dt > 1:
+            raise ValueError(
+                f"gamma * dt = {gamma * dt:.3g} > 1: an Euler step may enter an obstacle; "
+                f"use dt <= {1 / gamma:.3g} or a smaller gamma."
+            )
+        if obstacles:
+            H, _ = self._barriers(X, obstacles)
+            inside = np.flatnonzero(np.any(H < 0, axis=1))
+            if inside.size:
+                raise ValueError(
+                    f"start {inside[0]} ({X[inside[0]].tolist()}) lies inside an obstacle "
+                    f"(margin {self.margin:g})."
+                )
+        fast = policy._velocity if isinstance(policy, DynamicalSystemMixin) else policy.predict
+        qp = BarrierQP(X.shape[1], len(obstacles)) if len(obstacles) > 1 else None
+        paths = np.empty((X.shape[0], n_steps + 1, X.shape[1]))
+        paths[:, 0] = X
+        for k in range(1, n_steps + 1):
+            U = self._filtered(X, np.asarray(fast(X), dtype=float), setup, qp)
+            X = X + dt * speed_limited(U, max_speed)
+            paths[:, k] = X
+        return paths
