@@ -14,13 +14,15 @@ for the unfiltered policy, the smallest clearance, and the extra time per
 control step (one state, the filter's :meth:`~SafetyFilter.velocity_function`
 against the policy alone, medians measured in the same run)::
 
-    python -m benchmarks.safety [--quick] [--n-starts 50] [--out benchmarks/results]
+    python -m benchmarks.safety [--quick] [--n-starts 50] [--motions ...]
+        [--out benchmarks/results]
 
 2-D: the eight LASA motions of the paper protocol; 3-D: the three
 manipulation tasks (10 demonstrations each, needs pybullet).
 """
 
 import argparse
+import importlib.util
 import sys
 import warnings
 from time import perf_counter
@@ -114,23 +116,24 @@ def evaluate(motion, demos, dt, estimator, method, *, n_starts, quick, seed=0):
     return row
 
 
-def datasets(quick):
-    names = PAPER_MOTIONS[:2] if quick else PAPER_MOTIONS
+def datasets(quick, names=None):
+    """``(name, demonstrations, dt)`` of the LASA motions, then of the 3-D tasks."""
+    if names is None:
+        names = (PAPER_MOTIONS[:2] + MANIPULATION_TASKS[:1] if quick
+                 else PAPER_MOTIONS + MANIPULATION_TASKS)
     for name in names:
-        data = load_lasa(name)
-        yield name, [d.pos for d in data.demos], data.dt
-    try:
-        from plyds_sklearn.datasets import make_manipulation_demos
-    except ImportError:
-        return
-    for task in MANIPULATION_TASKS[:1] if quick else MANIPULATION_TASKS:
-        try:
-            data = make_manipulation_demos(task, n_demos=4 if quick else 10,
+        if name not in MANIPULATION_TASKS:
+            data = load_lasa(name)
+            yield name, [d.pos for d in data.demos], data.dt
+        elif importlib.util.find_spec("pybullet") is None:
+            print(f"skipping {name}: the 3-D tasks are recorded on the simulated arm "
+                  "and need pybullet (pip install '.[sim]')", file=sys.stderr)
+        else:
+            from plyds_sklearn.datasets import make_manipulation_demos
+
+            data = make_manipulation_demos(name, n_demos=4 if quick else 10,
                                            n_samples=250, random_state=0)
-        except ImportError as exc:  # no pybullet
-            print(f"skipping the 3-D tasks: {exc}", file=sys.stderr)
-            return
-        yield task, [d.pos for d in data.demos], data.dt
+            yield name, [d.pos for d in data.demos], data.dt
 
 
 COLUMNS = ["safe", "reached", "reached_no_escape", "reached_unfiltered", "safe_unfiltered",
@@ -152,7 +155,11 @@ def summarise(rows):
             + " | ".join(
                 f"{sum(r[c] * r['n_starts'] for r in group) / total:.3g}"
                 if c.startswith(("safe", "reached")) else
+                f"{min(r[c] for r in group):.3g}" if c == "min_clearance" else
                 f"{np.median([r[c] for r in group]):.3g}" for c in COLUMNS) + " |")
+    lines.append("")
+    lines.append("**all**: fractions over every start, the smallest clearance, medians of "
+                 "the times.")
     return "\n".join(lines) + "\n"
 
 
@@ -163,6 +170,9 @@ def main(argv=None):
     parser.add_argument("--n-starts", type=int, default=50)
     parser.add_argument("--methods", nargs="+", default=list(methods(False)),
                         choices=list(methods(False)))
+    parser.add_argument("--motions", nargs="+", default=None,
+                        choices=PAPER_MOTIONS + MANIPULATION_TASKS,
+                        help="default: the paper's eight LASA motions and the 3-D tasks")
     parser.add_argument("--out", default=None)
     args = parser.parse_args(argv)
     n_starts = 10 if args.quick else args.n_starts
@@ -170,7 +180,7 @@ def main(argv=None):
     start = perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for motion, demos, dt in datasets(args.quick):
+        for motion, demos, dt in datasets(args.quick, args.motions):
             for method, estimator in methods(args.quick).items():
                 if method in args.methods:
                     rows.append(evaluate(motion, demos, dt, estimator, method,

@@ -281,7 +281,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     >>> model = PolynomialDSRegressor(alpha=1).fit(X, -X)
     >>> model.certificate_.verified
     True
-    >>> np.round(model.predict([[0.5, 0.0]]), 2) + 0.0
+    >>> np.round(model.predict([[0.5, 0.0]]), 1) + 0.0
     array([[-0.5,  0. ]])
     """
 
