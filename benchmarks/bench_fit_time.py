@@ -31,14 +31,10 @@ from plyds_sklearn._lyapunov import quadratic_lyapunov_gram
 from plyds_sklearn._sos import decrease_structure
 from plyds_sklearn.datasets import load_lasa
 
-
-def median_time(function, repeats):
-    times = []
-    for _ in range(repeats):
-        start = perf_counter()
-        function()
-        times.append(perf_counter() - start)
-    return float(np.median(times))
+try:  # run as a script from benchmarks/, or imported as benchmarks.bench_fit_time
+    from bench_speed import median_time
+except ImportError:
+    from benchmarks.bench_speed import median_time
 
 
 def main(argv=None):

@@ -181,4 +181,12 @@ class DynamicalSystemMixin:
             X0, dt, n_steps, max_speed, n_dims=self.n_features_in_,
             owner=type(self).__name__, demo_speed=self.max_demo_speed_,
         )
-        return rk4_rollout(self._velocity, X0, dt=dt, n_steps=n_steps, max_speed=max_speed)
+        offset, unit, field = self._rollout_frame()
+        return rk4_rollout(field, (X0 - offset) / unit, dt=dt, n_steps=n_steps,
+                           max_speed=max_speed, offset=offset, unit=unit)
+
+    def _rollout_frame(self):
+        """``(offset, unit, field)``: rollouts integrate ``du/dt = field(u)`` with
+        ``x = offset + unit * u``, the model's own normalised coordinates."""
+        unit = np.full(self.n_features_in_, self.scale_)
+        return self.attractor_, unit, self._normalised_velocity

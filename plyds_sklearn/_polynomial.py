@@ -7,6 +7,7 @@ with the same support). Bases are in graded order, and within one degree in
 the order of :class:`sklearn.preprocessing.PolynomialFeatures`.
 """
 
+from functools import lru_cache
 from itertools import combinations_with_replacement
 
 import numpy as np
@@ -76,7 +77,58 @@ def evaluate_monomials(Z, exponents):
     exponents = np.asarray(exponents)
     if exponents.size == 0:
         return np.ones((Z.shape[0], exponents.shape[0]))
+    if Z.shape[0] >= _RECURRENCE_MIN_POINTS:
+        plan = _recurrence_plan(exponents.tobytes(), exponents.shape)
+        if plan is not None:
+            return _evaluate_by_recurrence(Z, plan)
     return _evaluate_from_powers(_power_table(Z, int(exponents.max())), exponents)
+
+
+# below this many points the per-monomial loop of the recurrence costs more
+# than it saves (a control loop evaluates one point at a time)
+_RECURRENCE_MIN_POINTS = 64
+
+
+@lru_cache(maxsize=64)
+def _recurrence_plan(exponent_bytes, shape):
+    """``(parent, variable)`` per monomial, parents first, or None.
+
+    Each monomial is its parent (one degree lower, in the basis, or the
+    constant ``-1``) times one variable, so a whole basis costs one vector
+    product per monomial. None when a parent is missing from the basis.
+    """
+    exponents = np.frombuffer(exponent_bytes, dtype=int).reshape(shape)
+    index = {tuple(e): k for k, e in enumerate(exponents)}
+    order = np.argsort(exponents.sum(axis=1), kind="stable")
+    steps = []
+    for k in order:
+        e = exponents[k]
+        if not e.any():
+            steps.append((k, -2, -1))  # the constant monomial
+            continue
+        for i in np.flatnonzero(e)[::-1]:
+            lower = e.copy()
+            lower[i] -= 1
+            parent = -1 if not lower.any() else index.get(tuple(lower))
+            if parent is not None:
+                steps.append((k, parent, i))
+                break
+        else:
+            return None
+    return tuple(steps)
+
+
+def _evaluate_by_recurrence(Z, plan):
+    columns = Z.T.copy()  # rows of one coordinate: contiguous products
+    F = np.empty((len(plan), Z.shape[0]))
+    for k, parent, i in plan:
+        if parent == -2:
+            F[k] = 1.0
+        elif parent == -1:
+            F[k] = columns[i]
+        else:
+            np.multiply(F[parent], columns[i], out=F[k])
+    return F.T
 
 
 def monomial_jacobian(Z, exponents):

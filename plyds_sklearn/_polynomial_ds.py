@@ -466,6 +466,14 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         ratio = self._axis_ratio()
         return self._field(Z / ratio) * ratio
 
+    def _rollout_frame(self):
+        # integrate in the per-axis coordinates of coef_ (x = attractor + axis_scale * u),
+        # which spares two conversions per evaluation; a subclass that redefines
+        # the field gets the generic frame
+        if type(self)._normalised_velocity is not PolynomialDSRegressor._normalised_velocity:
+            return super()._rollout_frame()
+        return self.attractor_, self.axis_scale_, self._field
+
     def _axis_coordinates(self, X):
         return self._validate_positions(X) / self._axis_ratio()
 

@@ -40,15 +40,27 @@ def check_rollout_arguments(X0, dt, n_steps, max_speed, *, n_dims, owner, demo_s
     return X0, float(dt), int(n_steps), max_speed
 
 
-def speed_limited(velocity, max_speed):
-    """``velocity * min(1, max_speed / |velocity|)``, row by row."""
+def speed_limited(velocity, max_speed, unit=None):
+    """``velocity * min(1, max_speed / |unit * velocity|)``, row by row.
+
+    ``unit`` (default ones) converts the velocity to the units in which the
+    limit holds (a rollout integrated in normalised coordinates).
+    """
     velocity = np.asarray(velocity, dtype=float)
-    speed = np.linalg.norm(velocity, axis=-1, keepdims=True)
-    too_fast = speed > max_speed
-    return np.where(too_fast, velocity * (max_speed / np.where(too_fast, speed, 1.0)), velocity)
+    if not max_speed < np.inf:
+        return velocity
+    scaled = velocity if unit is None else velocity * unit
+    # |v| <= sqrt(n_dims) max_i |v_i|: a cheap test for the common case near
+    # the data, where nothing is limited
+    if np.sqrt(scaled.shape[-1]) * np.max(np.abs(scaled), initial=0.0) <= max_speed:
+        return velocity
+    speed2 = np.einsum("...i,...i->...", scaled, scaled)[..., None]
+    too_fast = speed2 > max_speed**2
+    speed = np.sqrt(np.where(too_fast, speed2, 1.0))
+    return np.where(too_fast, velocity * (max_speed / speed), velocity)
 
 
-def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed):
+def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed, offset=None, unit=None):
     """Classical Runge-Kutta 4 on the speed-limited field, all starts at once.
 
     Parameters
@@ -62,25 +74,33 @@ def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed):
     n_steps : int
         Number of steps.
     max_speed : float
-        Speed limit (units of ``velocity``); ``np.inf`` integrates ``f`` itself.
+        Speed limit (units of ``velocity``, times ``unit``); ``np.inf``
+        integrates ``f`` itself.
+    offset, unit : ndarray of shape (n_dims,), default=None
+        When given, ``velocity`` and ``X0`` are in coordinates ``u`` with
+        ``x = offset + unit * u`` (a model's normalised frame, which spares
+        the conversion at every evaluation); the paths are returned in ``x``.
 
     Returns
     -------
     paths : ndarray of shape (n_starts, n_steps + 1, n_dims)
-        ``paths[:, 0]`` is ``X0``.
+        ``paths[:, 0]`` is ``X0`` (in ``x``).
     """
     X = np.array(X0, dtype=float)
     paths = np.empty((X.shape[0], n_steps + 1, X.shape[1]))
-    paths[:, 0] = X
+    offset = np.zeros(X.shape[1]) if offset is None else np.asarray(offset, dtype=float)
+    scale = np.ones(X.shape[1]) if unit is None else np.asarray(unit, dtype=float)
+    paths[:, 0] = offset + scale * X
 
     def field(points):
-        return speed_limited(velocity(points), max_speed)
+        return speed_limited(velocity(points), max_speed, unit)
 
+    half, sixth = 0.5 * dt, dt / 6.0
     for step in range(1, n_steps + 1):
         k1 = field(X)
-        k2 = field(X + 0.5 * dt * k1)
-        k3 = field(X + 0.5 * dt * k2)
+        k2 = field(X + half * k1)
+        k3 = field(X + half * k2)
         k4 = field(X + dt * k3)
-        X = X + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        paths[:, step] = X
+        X = X + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+        paths[:, step] = offset + scale * X
     return paths

@@ -370,3 +370,22 @@ def test_one_demonstration_is_certified(lasa):
     model = PolynomialDSRegressor().fit(motion.data[train], motion.target[train])
     assert model.certificate_.verified
     assert model.certificate_.gram_min_eigenvalue > 0
+
+
+def test_rollout_in_the_normalised_frame_is_rk4_in_user_units(lasa):
+    # rollouts integrate in the model's per-axis coordinates; the paths must be
+    # those of RK4 on the user-unit field, with the same speed limit
+    from plyds_sklearn._rollout import rk4_rollout
+
+    motion = lasa("Angle")
+    model = PolynomialDSRegressor(alpha=2, beta=1).fit(motion.data, motion.target)
+    starts = motion.data[::700]
+    limit = 2.0 * model.max_demo_speed_
+    direct = rk4_rollout(model._velocity, starts, dt=motion.dt, n_steps=300, max_speed=limit)
+    scale = np.max(np.abs(motion.data))
+    np.testing.assert_allclose(model.rollout(starts, dt=motion.dt, n_steps=300), direct,
+                               rtol=0, atol=1e-9 * scale)
+    # a speed limit that binds scales time only: same path, slower
+    slow = model.rollout(starts, dt=motion.dt, n_steps=300, max_speed=0.1 * limit)
+    assert np.all(np.linalg.norm(np.diff(slow, axis=1), axis=2)
+                  <= 0.1 * limit * motion.dt * (1 + 1e-9))

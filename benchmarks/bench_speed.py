@@ -1,0 +1,177 @@
+"""Speed of the certified fit, of the cross-validated search and of rollouts.
+
+Prints, in one run on this machine (medians of ``--repeats`` runs):
+
+1. per configuration, the certified fit (``PolynomialDSRegressor`` with the
+   defaults, or the stated ``alpha``), plain least squares on the same
+   monomial features (``PolynomialFeatures(2 * alpha, include_bias=False) +
+   LinearRegression``), their ratio, and a per-stage profile of one more fit
+   (cProfile, cumulative seconds: features, factorisation, V-step, problem
+   build, solve, verification; and the number of conic solves);
+   configurations: LASA Angle (7 x 1000), the same tiled 10x with jitter
+   (70 000), and a stable nonlinear system in 2-D..7-D (20 demonstrations x
+   200 samples) at alpha 1..3 where the Gram matrix stays small;
+2. ``PolynomialDSRegressorCV()`` (default grid) against one
+   ``LPVDSRegressor`` fit on the same data;
+3. a rollout of 10 000 starts x 1000 steps of a 2-D alpha=3 field.
+
+Targets (issue "Speed"): ratio <= 3 at the defaults on 7 000 and 70 000
+samples, 7-D alpha=2 certified in <= 5 s, the CV search <= 1 LPV-DS fit,
+the rollout <= 3 s::
+
+    python benchmarks/bench_speed.py [--quick] [--repeats 5]
+"""
+
+import argparse
+import cProfile
+import pstats
+import warnings
+from time import perf_counter
+
+import numpy as np
+from sklearn.linear_model import LinearRegression
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import PolynomialFeatures
+
+from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor, PolynomialDSRegressorCV
+from plyds_sklearn._rollout import rk4_rollout
+from plyds_sklearn._sos import default_degrees
+from plyds_sklearn.datasets import load_lasa
+
+# cProfile entries whose cumulative time is each stage's
+STAGES = {
+    "features": "evaluate_monomials",
+    "factor": "regression_factor",
+    "V-step": "data_lyapunov_starts",
+    "build": "build",
+    "solve": "_solve_clarabel",
+    "verify": "verify_certificate",
+    "tube": "corrective_samples",
+    "prior": "curvature_factor",
+}
+
+
+def median_time(function, repeats):
+    times = []
+    for _ in range(repeats):
+        start = perf_counter()
+        function()
+        times.append(perf_counter() - start)
+    return float(np.median(times))
+
+
+def stage_profile(function):
+    """Cumulative seconds per stage of one call (under cProfile)."""
+    profile = cProfile.Profile()
+    profile.enable()
+    function()
+    profile.disable()
+    stats = pstats.Stats(profile).stats
+    out = {}
+    for stage, name in STAGES.items():
+        # cumulative time of every function of that name (none is recursive)
+        out[stage] = sum(entry[3] for (_, _, fname), entry in stats.items() if fname == name)
+    return out
+
+
+def stable_system(n_dims, n_demos=20, n_samples=200, seed=0):
+    """Demonstrations of ``xdot = -(I + S) x - 0.3 x^3`` (S skew): globally stable."""
+    rng = np.random.default_rng(seed)
+    S = rng.normal(size=(n_dims, n_dims))
+    S = 0.5 * (S - S.T)
+    A = np.eye(n_dims) + S
+
+    def field(X):
+        return -X @ A.T - 0.3 * X**3
+
+    starts = rng.uniform(-1, 1, size=(n_demos, n_dims))
+    starts /= np.linalg.norm(starts, axis=1, keepdims=True)
+    paths = rk4_rollout(field, starts, dt=4.0 / n_samples, n_steps=n_samples - 1,
+                        max_speed=np.inf)
+    positions = paths.reshape(-1, n_dims)
+    return positions, field(positions)
+
+
+def fit_row(name, X, y, repeats, **params):
+    model = PolynomialDSRegressor(**params)
+    alpha, beta = default_degrees(X.shape[1], model.alpha, model.beta)
+    least_squares = make_pipeline(PolynomialFeatures(2 * alpha, include_bias=False),
+                                  LinearRegression())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model.fit(X, y)  # warm-up
+        least_squares.fit(X, y)
+        # interleaved, so that a slow spell of the machine hits both alike
+        times = [(median_time(lambda: model.fit(X, y), 1),
+                  median_time(lambda: least_squares.fit(X, y), 1)) for _ in range(repeats)]
+        profile = stage_profile(lambda: model.fit(X, y))
+    certified, ls = np.median(times, axis=0)
+    return {"config": name, "n": len(X), "alpha": alpha, "beta": beta,
+            "certified_s": certified, "ls_s": ls, "ratio": certified / ls,
+            "verified": model.certificate_.verified, "solves": len(model.fit_history_),
+            **profile}
+
+
+def print_fit_rows(rows):
+    stages = list(STAGES)
+    print(f"{'configuration':<24} {'n':>6} {'a,b':>4} {'certified':>10} {'LS':>8} "
+          f"{'ratio':>6} {'ok':>3} {'solves':>6} " + " ".join(f"{s:>8}" for s in stages))
+    for r in rows:
+        print(f"{r['config']:<24} {r['n']:>6} {r['alpha']},{r['beta']:<2} "
+              f"{r['certified_s']:>9.3f}s {r['ls_s'] * 1e3:>6.1f}ms {r['ratio']:>6.1f} "
+              f"{'yes' if r['verified'] else 'NO':>3} {r['solves']:>6} "
+              + " ".join(f"{r[s]:>7.3f}s" for s in stages))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--quick", action="store_true", help="few configurations, 1 repeat")
+    args = parser.parse_args(argv)
+    repeats = 1 if args.quick else args.repeats
+
+    angle = load_lasa("Angle")
+    X, y = angle.data, angle.target
+    rows = [fit_row("LASA Angle, defaults", X, y, repeats)]
+    if not args.quick:
+        rng = np.random.default_rng(0)
+        X10 = np.vstack([X + rng.normal(scale=0.05, size=X.shape) for _ in range(10)])
+        rows.append(fit_row("Angle x10, defaults", X10, np.tile(y, (10, 1)), repeats))
+        rows.append(fit_row("LASA Angle, alpha=3,b=1", X, y, repeats, alpha=3, beta=1))
+    dims = [2, 3] if args.quick else [2, 3, 4, 5, 6, 7]
+    for n_dims in dims:
+        Xs, ys = stable_system(n_dims)
+        for alpha in ([1, 2] if args.quick else [1, 2, 3]):
+            if n_dims >= 6 and alpha == 3:
+                continue  # a Gram matrix of several hundred rows: minutes
+            rows.append(fit_row(f"{n_dims}-D system, alpha={alpha}", Xs, ys, repeats,
+                                alpha=alpha, beta=1))
+    print(f"certified fit vs least squares, median of {repeats} (stages: one more fit "
+          "under cProfile, cumulative s)")
+    print_fit_rows(rows)
+
+    # the cross-validated search against one LPV-DS fit, same data
+    train = angle.groups < 5
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        search = PolynomialDSRegressorCV()
+        cv_time = median_time(lambda: search.fit(X[train], y[train],
+                                                 groups=angle.groups[train]), 1)
+        lpvds = LPVDSRegressor(random_state=0)
+        lpv_time = median_time(lambda: lpvds.fit(X[train], y[train]), repeats)
+    print(f"\nPolynomialDSRegressorCV() on Angle (5 demos): {cv_time:.2f} s, "
+          f"{len(search.cv_results_['params'])} candidates x {search.n_splits_} folds; "
+          f"one LPV-DS fit {lpv_time:.2f} s: ratio {cv_time / lpv_time:.2f} (target <= 1)")
+
+    # rollout of 10 000 starts x 1000 steps
+    model = PolynomialDSRegressor(alpha=3, beta=1).fit(X, y)
+    n_starts, n_steps = (1000, 100) if args.quick else (10_000, 1000)
+    starts = X[np.random.default_rng(1).integers(len(X), size=n_starts)]
+    rollout = median_time(lambda: model.rollout(starts, dt=angle.dt, n_steps=n_steps), 1)
+    print(f"rollout {n_starts} starts x {n_steps} steps (alpha=3): {rollout:.2f} s "
+          f"(target <= 3 s at 10 000 x 1000)")
+    return rows
+
+
+if __name__ == "__main__":
+    main()
