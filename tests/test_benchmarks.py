@@ -110,3 +110,13 @@ def test_quick_safety_benchmark_keeps_every_rollout_safe(lasa_benchmark, tmp_pat
         assert 0.0 <= float(row["reached"]) <= 1.0
         assert float(row["step_extra_near_us"]) > 0
     assert "| **all** | PLYDS |" in capsys.readouterr().out
+
+
+def test_quick_speed_benchmark_prints_every_figure(lasa_benchmark, capsys):
+    import benchmarks.bench_speed
+
+    rows = benchmarks.bench_speed.main(["--quick"])
+    assert rows and all(r["verified"] and r["ratio"] > 0 for r in rows)
+    assert all(r["solve"] > 0 and r["factor"] > 0 for r in rows)  # the profile saw the stages
+    out = capsys.readouterr().out
+    assert "PolynomialDSRegressorCV()" in out and "rollout 1000 starts x 100 steps" in out
