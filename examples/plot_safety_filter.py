@@ -1,6 +1,6 @@
 """
-Avoiding an obstacle with a certified policy: a control-barrier safety filter
-============================================================================
+Avoiding an obstacle: a control-barrier safety filter
+=====================================================
 
 A disc is placed on the demonstrations of "CShape", in the way of every
 demonstrated motion. :class:`plyds_sklearn.safety.SafetyFilter` wraps the
