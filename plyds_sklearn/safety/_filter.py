@@ -15,14 +15,6 @@ from ._qp import BarrierQP, escape_velocity, filter_velocities
 __all__ = ["SafetyFilter"]
 
 
-def _attribute(policy, name):
-    """A fitted attribute of the policy, or of a pipeline's last step; None if absent."""
-    value = getattr(policy, name, None)
-    if value is None and hasattr(policy, "steps"):
-        value = getattr(policy.steps[-1][1], name, None)
-    return value
-
-
 class SafetyFilter(RegressorMixin, BaseEstimator):
     """Obstacle avoidance for any fitted policy, by control barrier functions.
 
@@ -55,7 +47,9 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
     policy : estimator
         A velocity field with ``predict``: any estimator of this package or a
         pipeline ending in one. Used as it is if already fitted; :meth:`fit`
-        fits a clone of it.
+        fits a clone of it. For a policy without ``attractor_`` (a pipeline)
+        the target is not checked against the obstacles and ``gamma`` must
+        be a number.
     obstacles : sequence of Obstacle, default=()
         :class:`Sphere`, :class:`Ellipsoid`, :class:`Box`, in the policy's
         coordinates.
@@ -185,7 +179,9 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
                     f"obstacles[{j}] is {obstacle.n_dims}-D but the policy's positions "
                     f"are {n_dims}-D."
                 )
-        target = _attribute(policy, "attractor_")
+        # the policy's own attributes only: a pipeline's last step may work in
+        # other coordinates than the pipeline's input, where the obstacles are
+        target = getattr(policy, "attractor_", None)
         if target is not None:
             for j, obstacle in enumerate(obstacles):
                 if obstacle.contains(target[None], self.margin)[0]:
@@ -196,7 +192,7 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
                     )
         sizes = np.array([o.size + self.margin for o in obstacles])
         if self.gamma == "auto":
-            speed = _attribute(policy, "max_demo_speed_")
+            speed = getattr(policy, "max_demo_speed_", None)
             if speed is None:
                 raise ValueError(
                     "gamma='auto' needs the policy's max_demo_speed_ (estimators of this "
@@ -271,7 +267,9 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
         Euler, not the Runge-Kutta of the policies' own ``rollout``: with
         convex barriers and ``gamma * dt <= 1`` each Euler step provably stays
         outside every obstacle (the speed limit only scales ``u`` down, which
-        keeps the constraint).
+        keeps the constraint). The policy's velocities must be in the units
+        of its input positions per unit of time (as the package's estimators'
+        are).
 
         Parameters
         ----------
@@ -297,7 +295,7 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
         policy, obstacles, gamma, _ = setup
         X, dt, n_steps, max_speed = check_rollout_arguments(
             X0, dt, n_steps, max_speed, n_dims=policy.n_features_in_,
-            owner=type(policy).__name__, demo_speed=_attribute(policy, "max_demo_speed_"),
+            owner=type(policy).__name__, demo_speed=getattr(policy, "max_demo_speed_", None),
         )
         if obstacles and gamma * dt > 1:
             raise ValueError(

@@ -185,3 +185,20 @@ def test_input_errors(sine):
 
     with pytest.raises(NotFittedError):
         SafetyFilter(PolynomialDSRegressor(), [disc]).predict(data.data[:2])
+
+
+def test_a_pipeline_policy_needs_a_numeric_gamma(sine):
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import FunctionTransformer
+
+    data, _ = sine
+    # a pipeline has no attractor_ / max_demo_speed_ of its own (its last step's
+    # may be in other coordinates): gamma="auto" cannot be worked out
+    pipe = make_pipeline(FunctionTransformer(), PolynomialDSRegressor(alpha=2, beta=1))
+    pipe.fit(data.data, data.target)
+    disc = _disc_on(data)
+    with pytest.raises(ValueError, match="give gamma as a number"):
+        SafetyFilter(pipe, [disc]).predict(data.data[:2])
+    starts = np.array([d.pos[0] for d in data.demos])
+    paths = SafetyFilter(pipe, [disc], gamma=50.0).rollout(starts, dt=data.dt, n_steps=2000)
+    assert disc.barrier(paths.reshape(-1, 2)).min() >= 0
