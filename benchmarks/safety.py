@@ -33,6 +33,7 @@ from plyds_sklearn import BCRegressor, LPVDSRegressor, PolynomialDSRegressor, SE
 from plyds_sklearn.datasets import load_lasa
 from plyds_sklearn.safety import SafetyFilter, Sphere
 
+from .bench_speed import median_time
 from .lasa import PAPER_MOTIONS, write_csv
 
 MANIPULATION_TASKS = ["prolonged_sine", "root_parabola", "pick_and_place"]
@@ -50,8 +51,8 @@ def methods(quick):
 
 def obstacle_on_demonstrations(demos, fraction=0.4, radius=0.08):
     """A ball on the mean demonstration, ``fraction`` along it."""
-    lengths = {len(d) for d in demos}
-    mean = np.mean([d[: min(lengths)] for d in demos], axis=0)
+    shortest = min(len(d) for d in demos)
+    mean = np.mean([d[:shortest] for d in demos], axis=0)
     extent = np.ptp(np.vstack(demos), axis=0).max()
     return Sphere(mean[int(fraction * (len(mean) - 1))], radius * extent)
 
@@ -68,13 +69,14 @@ def starts_near_demonstrations(demos, obstacle, n_starts, rng, spread=0.05):
     return np.array(starts)
 
 
-def _step_times(step, x, n_calls):
-    times = np.empty(n_calls)
-    for k in range(n_calls):
-        t0 = perf_counter()
-        step(x)
-        times[k] = perf_counter() - t0
-    return float(np.median(times))
+def _clearances(obstacle, paths):
+    """``h`` along each path, shape (n_starts, n_steps + 1)."""
+    return obstacle.barrier(paths.reshape(-1, paths.shape[2])).reshape(paths.shape[:2])
+
+
+def _reached(paths, target, extent):
+    """The fraction of paths that end within 1% of ``extent`` from ``target``."""
+    return float(np.mean(np.linalg.norm(paths[:, -1] - target, axis=1) < 0.01 * extent))
 
 
 def evaluate(motion, demos, dt, estimator, method, *, n_starts, quick, seed=0):
@@ -93,26 +95,23 @@ def evaluate(motion, demos, dt, estimator, method, *, n_starts, quick, seed=0):
     for label, escape in (("", 1.0), ("_no_escape", 0.0)):
         safe = SafetyFilter(policy, [obstacle], escape=escape)
         paths = safe.rollout(starts, dt=dt, n_steps=n_steps)
-        h = obstacle.barrier(paths.reshape(-1, paths.shape[2])).reshape(paths.shape[:2])
+        h = _clearances(obstacle, paths)
         row[f"safe{label}"] = float(np.mean(h.min(axis=1) >= 0))
-        row[f"reached{label}"] = float(np.mean(
-            np.linalg.norm(paths[:, -1] - policy.attractor_, axis=1) < 0.01 * extent))
-        if not label:
+        row[f"reached{label}"] = _reached(paths, policy.attractor_, extent)
+        if not label:  # the default filter, with the escape
             row["min_clearance"] = float(h.min())
     plain = policy.rollout(starts, dt=dt, n_steps=n_steps)
-    row["reached_unfiltered"] = float(np.mean(
-        np.linalg.norm(plain[:, -1] - policy.attractor_, axis=1) < 0.01 * extent))
-    hp = obstacle.barrier(plain.reshape(-1, plain.shape[2])).reshape(plain.shape[:2])
-    row["safe_unfiltered"] = float(np.mean(hp.min(axis=1) >= 0))
+    row["reached_unfiltered"] = _reached(plain, policy.attractor_, extent)
+    row["safe_unfiltered"] = float(np.mean(_clearances(obstacle, plain).min(axis=1) >= 0))
     # one control step where the barrier binds (a path's closest approach) and far away
     safe = SafetyFilter(policy, [obstacle])
     step = safe.velocity_function()
     near = paths[0][np.argmin(h[0])]
     n_calls = 200 if quick else 2000
-    base = _step_times(lambda x: policy._velocity(x[None]), near, n_calls)
+    base = median_time(lambda: policy._velocity(near[None]), n_calls)
     row["step_policy_us"] = 1e6 * base
-    row["step_extra_near_us"] = 1e6 * (_step_times(step, near, n_calls) - base)
-    row["step_extra_far_us"] = 1e6 * (_step_times(step, starts[0], n_calls) - base)
+    row["step_extra_near_us"] = 1e6 * (median_time(lambda: step(near), n_calls) - base)
+    row["step_extra_far_us"] = 1e6 * (median_time(lambda: step(starts[0]), n_calls) - base)
     return row
 
 

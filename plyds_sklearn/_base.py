@@ -14,9 +14,18 @@ import numpy as np
 from ._rollout import check_rollout_arguments, rk4_rollout
 from .utils._sklearn import check_is_fitted, validate_data
 
-__all__ = ["DynamicalSystemMixin", "rms_speed"]
+__all__ = ["DynamicalSystemMixin", "rms_speed", "unchecked_velocity"]
 
-# rollouts cap the speed at this multiple of the fastest demonstrated speed
+
+def unchecked_velocity(estimator):
+    """``x -> f(x)`` of a fitted estimator, for arrays already checked.
+
+    The package's estimators skip scikit-learn's input validation (half the
+    cost of a one-state control step); anything else goes through ``predict``.
+    """
+    if isinstance(estimator, DynamicalSystemMixin):
+        return estimator._velocity
+    return estimator.predict
 
 
 def rms_speed(velocities, weights):

@@ -78,7 +78,8 @@ def evaluate_monomials(Z, exponents):
     if exponents.size == 0:
         return np.ones((Z.shape[0], exponents.shape[0]))
     if Z.shape[0] >= _RECURRENCE_MIN_POINTS:
-        plan = _recurrence_plan(exponents.tobytes(), exponents.shape)
+        # the cache key: the exponents' bytes, in the dtype the plan reads back
+        plan = _recurrence_plan(exponents.astype(np.int64).tobytes(), exponents.shape)
         if plan is not None:
             return _evaluate_by_recurrence(Z, plan)
     return _evaluate_from_powers(_power_table(Z, int(exponents.max())), exponents)
@@ -97,7 +98,7 @@ def _recurrence_plan(exponent_bytes, shape):
     constant ``-1``) times one variable, so a whole basis costs one vector
     product per monomial. None when a parent is missing from the basis.
     """
-    exponents = np.frombuffer(exponent_bytes, dtype=int).reshape(shape)
+    exponents = np.frombuffer(exponent_bytes, dtype=np.int64).reshape(shape)
     index = {tuple(e): k for k, e in enumerate(exponents)}
     order = np.argsort(exponents.sum(axis=1), kind="stable")
     steps = []

@@ -10,17 +10,23 @@ the speed-limited field ``f(x) * min(1, max_speed / |f(x)|)`` instead: that is
 
 import numpy as np
 
-__all__ = ["check_rollout_arguments", "speed_limited", "rk4_rollout"]
+__all__ = ["check_rollout_arguments", "default_max_speed", "speed_limited", "rk4_rollout"]
 
 # the default speed limit of rollouts, in multiples of the fastest demonstrated speed
 ROLLOUT_SPEED_FACTOR = 2.0
 
 
+def default_max_speed(demo_speed):
+    """The default speed limit: ``ROLLOUT_SPEED_FACTOR`` times the fastest
+    demonstrated speed, none (``inf``) when it is unknown (``None``)."""
+    return np.inf if demo_speed is None else ROLLOUT_SPEED_FACTOR * demo_speed
+
+
 def check_rollout_arguments(X0, dt, n_steps, max_speed, *, n_dims, owner, demo_speed):
     """Validated ``(X0 of shape (n_starts, n_dims), dt, n_steps, max_speed)``.
 
-    ``max_speed=None`` becomes ``ROLLOUT_SPEED_FACTOR * demo_speed`` (no limit
-    when ``demo_speed`` is None); ``owner`` names the model in messages.
+    ``max_speed=None`` becomes :func:`default_max_speed` of ``demo_speed``;
+    ``owner`` names the model in messages.
     """
     from sklearn.utils import check_array
 
@@ -34,7 +40,7 @@ def check_rollout_arguments(X0, dt, n_steps, max_speed, *, n_dims, owner, demo_s
     if int(n_steps) != n_steps or n_steps < 1:
         raise ValueError(f"n_steps must be a positive integer; got {n_steps!r}.")
     if max_speed is None:
-        max_speed = np.inf if demo_speed is None else ROLLOUT_SPEED_FACTOR * demo_speed
+        max_speed = default_max_speed(demo_speed)
     if not max_speed > 0:
         raise ValueError(f"max_speed must be positive; got {max_speed!r}.")
     return X0, float(dt), int(n_steps), max_speed

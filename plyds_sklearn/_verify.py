@@ -36,7 +36,7 @@ def _verify_polynomial(estimator):
     Q = np.asarray(estimator.lyapunov_.gram, dtype=float)
     if not (np.all(np.isfinite(coef)) and np.all(np.isfinite(Q)) and np.all(np.isfinite(gram))):
         return _failed("non-finite coefficients", structure.gram_exponents)
-    if not (np.allclose(Q, Q.T, rtol=0, atol=0) and np.allclose(gram, gram.T, rtol=0, atol=0)):
+    if not (np.array_equal(Q, Q.T) and np.array_equal(gram, gram.T)):
         return _failed("a Gram matrix is not symmetric", structure.gram_exponents)
     return _verify_sos(structure, Q, coef, gram, eps=estimator.certificate_.eps)
 

@@ -4,9 +4,10 @@ import numbers
 
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, clone
+from sklearn.exceptions import NotFittedError
 from sklearn.utils import check_array
 
-from .._base import DynamicalSystemMixin
+from .._base import unchecked_velocity
 from .._rollout import check_rollout_arguments, speed_limited
 from ..utils._sklearn import HasMethods, Interval, StrOptions, _fit_context, check_is_fitted
 from ._obstacles import Obstacle
@@ -148,13 +149,19 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
             return True
         try:
             check_is_fitted(self.policy)
-        except Exception:  # noqa: BLE001 - any "not fitted" signal
+        except (NotFittedError, TypeError):
             return False
         return True
 
     @property
     def n_features_in_(self):
         return self._fitted_policy().n_features_in_
+
+    @property
+    def max_demo_speed_(self):
+        # the policy's (AttributeError if it has none), so that rollouts and
+        # run_policy cap the speed as they would for the policy itself
+        return self._fitted_policy().max_demo_speed_
 
     def _fitted_policy(self):
         if hasattr(self, "policy_"):
@@ -211,6 +218,12 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
             H[:, j], G[:, j] = obstacle.barrier_and_gradient(X, self.margin)
         return H, G
 
+    @staticmethod
+    def _workspace(setup):
+        # one OSQP problem for a loop of calls, when several constraints can bind
+        policy, obstacles = setup[:2]
+        return BarrierQP(policy.n_features_in_, len(obstacles)) if len(obstacles) > 1 else None
+
     def _filtered(self, X, U_ref, setup, qp=None):
         _, obstacles, gamma, sizes = setup
         if not obstacles:
@@ -251,9 +264,7 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
         step : callable
         """
         setup = self._setup()
-        policy = setup[0]
-        fast = policy._velocity if isinstance(policy, DynamicalSystemMixin) else policy.predict
-        qp = BarrierQP(policy.n_features_in_, len(setup[1])) if len(setup[1]) > 1 else None
+        fast, qp = unchecked_velocity(setup[0]), self._workspace(setup)
 
         def step(x):
             x = np.asarray(x, dtype=float).reshape(1, -1)
@@ -297,12 +308,12 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
             X0, dt, n_steps, max_speed, n_dims=policy.n_features_in_,
             owner=type(policy).__name__, demo_speed=getattr(policy, "max_demo_speed_", None),
         )
-        if obstacles and gamma * dt > 1:
-            raise ValueError(
-                f"gamma * dt = {gamma * dt:.3g} > 1: an Euler step may enter an obstacle; "
-                f"use dt <= {1 / gamma:.3g} or a smaller gamma."
-            )
         if obstacles:
+            if gamma * dt > 1:
+                raise ValueError(
+                    f"gamma * dt = {gamma * dt:.3g} > 1: an Euler step may enter an "
+                    f"obstacle; use dt <= {1 / gamma:.3g} or a smaller gamma."
+                )
             H, _ = self._barriers(X, obstacles)
             inside = np.flatnonzero(np.any(H < 0, axis=1))
             if inside.size:
@@ -310,8 +321,7 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
                     f"start {inside[0]} ({X[inside[0]].tolist()}) lies inside an obstacle "
                     f"(margin {self.margin:g})."
                 )
-        fast = policy._velocity if isinstance(policy, DynamicalSystemMixin) else policy.predict
-        qp = BarrierQP(X.shape[1], len(obstacles)) if len(obstacles) > 1 else None
+        fast, qp = unchecked_velocity(policy), self._workspace(setup)
         paths = np.empty((X.shape[0], n_steps + 1, X.shape[1]))
         paths[:, 0] = X
         for k in range(1, n_steps + 1):

@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._base import DynamicalSystemMixin
-from .._rollout import ROLLOUT_SPEED_FACTOR, speed_limited
+from .._base import unchecked_velocity
+from .._rollout import default_max_speed, speed_limited
 from ..safety import SafetyFilter, Sphere
 from ._workspace import TaskSpaceMap
 
@@ -180,9 +180,7 @@ def _velocity_function(estimator, start):
     estimator.predict(start[None])  # not fitted or wrong dimension: raise here
     if isinstance(estimator, SafetyFilter):
         return estimator.velocity_function()
-    if isinstance(estimator, DynamicalSystemMixin):
-        return estimator._velocity
-    return estimator.predict
+    return unchecked_velocity(estimator)
 
 
 def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
@@ -255,8 +253,8 @@ def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
         if not isinstance(push, Push):
             raise TypeError(f"pushes must be Push objects; got {type(push).__name__}.")
     if max_speed is None:
-        demo_speed = getattr(estimator, "max_demo_speed_", None)
-        max_speed = np.inf if demo_speed is None else ROLLOUT_SPEED_FACTOR * demo_speed
+        # a SafetyFilter passes on its policy's max_demo_speed_
+        max_speed = default_max_speed(getattr(estimator, "max_demo_speed_", None))
 
     obstacles = tuple(obstacles)
     if obstacles:

@@ -202,3 +202,17 @@ def test_a_pipeline_policy_needs_a_numeric_gamma(sine):
     starts = np.array([d.pos[0] for d in data.demos])
     paths = SafetyFilter(pipe, [disc], gamma=50.0).rollout(starts, dt=data.dt, n_steps=2000)
     assert disc.barrier(paths.reshape(-1, 2)).min() >= 0
+
+
+def test_the_speed_limit_is_the_policys(sine):
+    # rollouts and run_policy cap the speed at twice the policy's fastest
+    # demonstrated speed, behind the filter as without it
+    data, policy = sine
+    safe = SafetyFilter(policy, [_disc_on(data)])
+    assert safe.max_demo_speed_ == policy.max_demo_speed_
+    start = data.demos[0].pos[0]
+    capped = safe.rollout(start, dt=data.dt, n_steps=300)
+    explicit = safe.rollout(start, dt=data.dt, n_steps=300,
+                            max_speed=2.0 * policy.max_demo_speed_)
+    assert_array_equal(capped, explicit)
+    assert not hasattr(SafetyFilter(LinearPolicy()), "max_demo_speed_")  # unfitted
