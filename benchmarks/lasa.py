@@ -60,6 +60,7 @@ from plyds_sklearn import (
     SEDSRegressor,
 )
 from plyds_sklearn.datasets import lasa_motion_names, load_lasa
+from plyds_sklearn.neural import GAILRegressor, SDSEFRegressor
 from plyds_sklearn.metrics import (
     make_rollout_scorer,
     make_stability_scorer,
@@ -70,7 +71,7 @@ from plyds_sklearn.metrics import (
 
 PAPER_MOTIONS = ["GShape", "PShape", "Sine", "Worm", "Angle", "CShape", "NShape",
                  "DoubleBendedLine"]
-METHODS = ["PLYDS", "PLYDS-CV", "PLYDS-CV-rollout", "SEDS", "LPV-DS", "BC"]
+METHODS = ["PLYDS", "PLYDS-CV", "PLYDS-CV-rollout", "SEDS", "LPV-DS", "BC", "SDS-EF", "GAIL"]
 DEFAULT_METHODS = ["PLYDS", "PLYDS-CV", "SEDS", "LPV-DS", "BC"]
 # the summaries give each method's geometric-mean ratio to this one
 REFERENCE_METHOD = "LPV-DS"
@@ -100,6 +101,10 @@ def make_methods(quick, select, grid_methods=()):
         "LPV-DS": (LPVDSRegressor(random_state=0), {"n_components": [3, 5, 7]}),
         "BC": (BCRegressor(hidden_layer_sizes=bc_size, max_iter=20 if quick else 200,
                            random_state=0), None),
+        # the neural extra's baselines (fitting needs PyTorch)
+        "SDS-EF": (SDSEFRegressor(max_iter=50 if quick else 1000, random_state=0), None),
+        "GAIL": (GAILRegressor(n_timesteps=2048 if quick else 200_000, random_state=0),
+                 None),
     }
     out = {}
     for name, (estimator, grid) in methods.items():

@@ -1,0 +1,72 @@
+"""Fitting the SDS-EF weights with PyTorch (imported only when a fit needs it)."""
+
+import numpy as np
+
+from ._flow import flow_velocity
+from ..utils._optional import import_optional
+
+__all__ = ["fit_flow"]
+
+# the weights the optimiser changes; the random features stay fixed
+LEARNED = ("weight_scale", "weight_shift")
+
+
+def fit_flow(params, Z, Zdot, weights, *, learning_rate, max_iter, l2, clip_value,
+             n_iter_no_change, tol):
+    """Adam on the weighted mean squared velocity error, full batch, in float32.
+
+    Parameters
+    ----------
+    params : dict of ndarray
+        Initial parameters (:func:`~plyds_sklearn.neural._flow.init_flow_parameters`).
+    Z, Zdot : ndarray of shape (n_samples, n_dims)
+        Normalised positions and velocities.
+    weights : ndarray of shape (n_samples,)
+        Sample weights summing to one.
+    learning_rate, max_iter, l2, clip_value : float, int, float, float
+        Adam's step, epochs, the L2 weight on the learned parameters, and the
+        bound on each gradient entry (the original work clips at 0.1).
+    n_iter_no_change, tol : int, float
+        Stop when the loss has not improved by ``tol`` (relative) for that
+        many epochs.
+
+    Returns
+    -------
+    params : dict of ndarray
+        The parameters of the lowest training loss seen.
+    losses : ndarray
+        Training loss per epoch.
+    """
+    torch = import_optional("torch", extra="neural", caller="SDSEFRegressor.fit")
+    tensors = {key: torch.tensor(value, dtype=torch.float32) for key, value in params.items()}
+    learned = [tensors[key] for key in tensors if key in LEARNED or key.startswith("speed_")]
+    for tensor in learned:
+        tensor.requires_grad_(True)
+    Z_t = torch.tensor(Z, dtype=torch.float32)
+    Zdot_t = torch.tensor(Zdot, dtype=torch.float32)
+    w_t = torch.tensor(weights, dtype=torch.float32)
+    optimizer = torch.optim.Adam(learned, lr=learning_rate)
+    best, best_loss, stall, losses = None, np.inf, 0, []
+    for _ in range(max_iter):
+        optimizer.zero_grad()
+        residual = flow_velocity(torch, tensors, Z_t) - Zdot_t
+        data_loss = w_t @ torch.sum(residual**2, dim=1)
+        loss = data_loss + l2 * sum(torch.sum(t**2) for t in learned)
+        value = float(loss.detach())
+        losses.append(value)
+        if not np.isfinite(value):
+            break
+        if value < best_loss * (1 - tol):
+            best = {key: t.detach().clone() for key, t in tensors.items()}
+            best_loss, stall = value, 0
+        else:
+            stall += 1
+            if stall >= n_iter_no_change:
+                break
+        loss.backward()
+        torch.nn.utils.clip_grad_value_(learned, clip_value)
+        optimizer.step()
+    if best is None:
+        best = tensors
+    return ({key: t.detach().double().numpy() for key, t in best.items()},
+            np.array(losses))
