@@ -47,8 +47,22 @@ CONFIGS = {
                 {"alpha": 3, "beta": 2, "tube_width": 0.03}],
     "tube": [{"tube_width": 0.03, "tube_gain": 10}, {"tube_width": 0.05, "tube_gain": 6},
              {"tube_width": 0.06, "tube_gain": 5}, {"tube_width": 0.08, "tube_gain": 4}],
+    # the prior's constant per demonstration (smoothing="auto" is 3e-5 / n_demos)
+    "smoothing_per_demo": [{"smoothing_per_demo": c} for c in (1e-5, 3e-5, 1e-4, 3e-4)],
+    "degree": [{"alpha": 3}, {"alpha": 5}],
+    "degree_smoothing": [{"alpha": 5, "smoothing_per_demo": 1e-5}, {"alpha": 6},
+                         {"alpha": 6, "smoothing_per_demo": 1e-5}],
     "default": [{}],
 }
+
+
+def _estimator_params(config, n_train):
+    """Keyword arguments of the estimator for one configuration and fold."""
+    params = dict(config)
+    per_demo = params.pop("smoothing_per_demo", None)
+    if per_demo is not None:
+        params["smoothing"] = per_demo / n_train
+    return params
 
 
 def tuning_folds():
@@ -81,7 +95,8 @@ def _fold(motion_name, train, validation, configs):
                             validation, X, y, va)
         rows = []
         for config in configs:
-            model = PolynomialDSRegressor(**config).fit(X[tr], y[tr])
+            model = PolynomialDSRegressor(**_estimator_params(config, len(train)))
+            model.fit(X[tr], y[tr])
             errors = _errors(model, motion, validation, X, y, va)
             rows.append({"config": json.dumps(config), "motion": motion_name,
                          "n_train": len(train), "far": errors["far"],
