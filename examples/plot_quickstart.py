@@ -19,7 +19,7 @@ from plyds_sklearn.plotting import plot_field
 motion = load_lasa("Sine")
 train = motion.groups < 4
 
-model = PolynomialDSRegressor()  # alpha=4, beta=2 in 2-D; curvature and tube priors
+model = PolynomialDSRegressor()  # alpha=5, beta=2 in 2-D; curvature and tube priors
 model.fit(motion.data[train], motion.target[train])
 print(model.certificate_.message)
 

@@ -33,7 +33,7 @@ def _build_parser():
         sub.add_argument("--motion", default=motion_default,
                          help=f"LASA motion name (default: {motion_default})")
         sub.add_argument("--alpha", type=_degree, default="auto",
-                         help="half-degree of the field (default: auto, 4 in 2-D)")
+                         help="half-degree of the field (default: auto, 5 in 2-D)")
         sub.add_argument("--beta", type=_degree, default="auto",
                          help="half-degree of the Lyapunov function (default: auto, "
                               "2 in 2-D)")

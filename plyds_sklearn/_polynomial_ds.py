@@ -99,14 +99,14 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     ----------
     alpha : int or "auto", default="auto"
         Half-degree of the field: each component of ``f`` has all monomials
-        of degree ``1..2*alpha`` (``alpha=4``: degree 8). This is the paper's
+        of degree ``1..2*alpha`` (``alpha=5``: degree 10). This is the paper's
         integer half-degree, not a penalty as in :class:`~sklearn.linear_model.Ridge`.
     beta : int or "auto", default="auto"
         Half-degree of the Lyapunov function (``beta=1``: quadratic ``V``,
         ``beta=2``: quartic). Ignored when ``lyapunov="quadratic"``.
         ``"auto"`` picks the highest degrees whose semidefinite program stays
-        small (:func:`~plyds_sklearn._sos.default_degrees`): ``alpha=4,
-        beta=2`` in 2-D (a fit of about 0.3-1 s), ``3, 2`` in 3-D, ``3, 1``
+        small (:func:`~plyds_sklearn._sos.default_degrees`): ``alpha=5,
+        beta=2`` in 2-D (a fit of about 1-3 s), ``3, 2`` in 3-D, ``3, 1``
         in 4-D, ``2, 1`` in 5-D to 7-D. The cost grows with the number of
         monomials of degree ``alpha + beta - 1`` in ``n_dims`` variables;
         ``beta=1`` is about 8 times faster in 2-D and somewhat less accurate.

@@ -108,7 +108,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     alphas : array-like of int or "auto", default="auto"
         Half-degrees of the field to try (see :class:`PolynomialDSRegressor`);
         ``"auto"`` is the automatic degree for the data's dimension
-        (:func:`~plyds_sklearn._sos.default_degrees`: 4 in 2-D, 3 in 3-D).
+        (:func:`~plyds_sklearn._sos.default_degrees`: 5 in 2-D, 3 in 3-D).
     smoothings : array-like of float, default=(1e-6, 1e-5, 1e-4)
         Weights of the curvature prior to try.
     betas : array-like of int or "auto", default="auto"
