@@ -71,7 +71,7 @@ def default_degrees(n_dims, alpha="auto", beta="auto"):
     >>> [default_degrees(d) for d in (1, 2, 3, 4, 7, 8)]
     [(5, 2), (5, 2), (3, 2), (3, 1), (2, 1), (1, 1)]
     >>> default_degrees(3, alpha=4), default_degrees(2, beta=1)
-    ((4, 1), (4, 1))
+    ((4, 1), (5, 1))
     """
     fixed_alpha, fixed_beta = alpha != "auto", beta != "auto"
     pairs = [(alpha if fixed_alpha else a, beta if fixed_beta else b)
