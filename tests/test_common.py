@@ -1,5 +1,6 @@
 """scikit-learn conformance of the estimators."""
 
+import importlib.util
 import pickle
 
 import numpy as np
@@ -19,6 +20,7 @@ from plyds_sklearn import (
     PolynomialLSRegressor,
     SEDSRegressor,
 )
+from plyds_sklearn.neural import SDSEFRegressor
 from plyds_sklearn.safety import SafetyFilter
 
 # small, fast instances of every estimator (one table, as in imbalanced-learn)
@@ -43,6 +45,12 @@ GRIDS = {
     "PolynomialDSRegressorCV": {"smoothings": [[1e-4], [1e-3]]},
     "SafetyFilter": {"policy__alpha": [1, 2]},
 }
+# with the neural extra, SDS-EF too (GAIL's PPO is too slow for the checks; its
+# shared API is tested in tests/neural)
+if importlib.util.find_spec("torch") is not None:
+    ESTIMATORS.append(SDSEFRegressor(n_layers=2, n_features=10, speed_hidden=(8,),
+                                     max_iter=5, random_state=0))
+    GRIDS["SDSEFRegressor"] = {"n_layers": [2, 4]}
 
 # A dynamical system maps positions to velocities of the same dimension, so
 # fit rejects y whose shape differs from X's with "y must have the same shape

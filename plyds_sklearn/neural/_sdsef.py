@@ -180,8 +180,9 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
         if Z.shape[1] < 2:
             raise ValueError(
-                "SDSEFRegressor needs positions of at least 2 dimensions (a coupling "
-                f"layer transforms some coordinates given the others); got {Z.shape[1]}."
+                "SDSEFRegressor needs positions of at least 2 coordinates (a coupling "
+                "layer transforms some coordinates given the others); got "
+                f"n_features = {Z.shape[1]}."
             )
         if not all(isinstance(w, Integral) and w >= 1 for w in self.speed_hidden):
             raise ValueError(

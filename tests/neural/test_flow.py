@@ -76,5 +76,5 @@ def test_fit_without_torch_names_the_extra(monkeypatch):
 
 def test_one_dimensional_data_is_rejected():
     X = np.linspace(1, 0, 20)[:, None]
-    with pytest.raises(ValueError, match="at least 2 dimensions"):
+    with pytest.raises(ValueError, match="at least 2 coordinates"):
         SDSEFRegressor(max_iter=2).fit(X, -X)
