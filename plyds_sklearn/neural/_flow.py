@@ -25,7 +25,8 @@ fitted field with NumPy, without PyTorch.
 
 import numpy as np
 
-__all__ = ["flow_velocity", "flow_with_jacobian", "init_flow_parameters", "speed_network"]
+__all__ = ["flow_velocity", "flow_with_jacobian", "init_flow_parameters", "latent_distance",
+           "latent_origin", "speed_network"]
 
 # the velocity scalar is exp(network) + this, as in the original work
 SPEED_FLOOR = 1e-12
@@ -128,7 +129,12 @@ def speed_network(xp, params, Z):
     return xp.exp(h[:, 0]) + SPEED_FLOOR
 
 
-def flow_velocity(xp, params, Z):
+def latent_origin(xp, params, n_dims, dtype):
+    """``psi(0)``, the attractor's image, of shape (1, n_dims)."""
+    return flow_with_jacobian(xp, params, xp.zeros((1, n_dims), dtype=dtype))[0]
+
+
+def flow_velocity(xp, params, Z, origin=None):
     """The SDS-EF field ``s(z) J(z)^-1 (psi(0) - psi(z))`` at each row of ``Z``.
 
     Parameters
@@ -139,19 +145,24 @@ def flow_velocity(xp, params, Z):
         As :func:`init_flow_parameters` returns (arrays of ``xp``).
     Z : array of shape (n_samples, n_dims)
         Normalised positions; the attractor is the origin.
+    origin : array of shape (1, n_dims), default=None
+        ``psi(0)`` when already known (:func:`latent_origin`); ``None``
+        computes it (training needs it from the current weights).
 
     Returns
     -------
     Zdot : array of shape (n_samples, n_dims)
     """
     Y, J = flow_with_jacobian(xp, params, Z)
-    origin, _ = flow_with_jacobian(xp, params, xp.zeros((1, Z.shape[1]), dtype=Z.dtype))
+    if origin is None:
+        origin = latent_origin(xp, params, Z.shape[1], Z.dtype)
     step = xp.linalg.solve(J, (origin - Y)[:, :, None])[:, :, 0]
     return speed_network(xp, params, Z)[:, None] * step
 
 
-def latent_distance(params, Z):
+def latent_distance(params, Z, origin=None):
     """``|psi(z) - psi(0)|^2``: the Lyapunov function of the field (NumPy)."""
     Y, _ = flow_with_jacobian(np, params, Z)
-    origin, _ = flow_with_jacobian(np, params, np.zeros((1, Z.shape[1])))
+    if origin is None:
+        origin = latent_origin(np, params, Z.shape[1], Z.dtype)
     return np.sum((Y - origin) ** 2, axis=1)

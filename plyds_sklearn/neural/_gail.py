@@ -7,8 +7,7 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils import check_random_state
 
 from .._base import DynamicalSystemMixin, rms_speed
-from .._folds import sampling_time
-from ..metrics import split_demonstrations
+from .._folds import demonstration_groups, sampling_time
 from ..utils._optional import import_optional
 from ..utils._sklearn import Interval, _fit_context
 from ._point_mass import make_point_mass_env
@@ -176,13 +175,11 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         from stable_baselines3 import PPO
         from stable_baselines3.common.vec_env import DummyVecEnv
 
-        Z, Zdot, _ = self._validate_demonstrations(X, y)
-        labels = np.empty(len(Z), dtype=int)
-        for label, index in enumerate(split_demonstrations(Z)):
-            labels[index] = label
+        Z, Zdot, weights = self._validate_demonstrations(X, y)
+        labels, _ = demonstration_groups(Z, n_blocks=1)  # one demo stays whole
         starts = np.array([Z[labels == k][0] for k in np.unique(labels)])
         duration = sampling_time(Z, Zdot, labels) * np.median(np.bincount(labels))
-        self.velocity_scale_ = rms_speed(Zdot, np.full(len(Z), 1.0 / len(Z)))
+        self.velocity_scale_ = rms_speed(Zdot, weights)
         actions = Zdot / self.velocity_scale_
         self.action_bound_ = 3.0 * float(np.max(np.abs(actions)))
         self.env_dt_ = float(duration / self.horizon)

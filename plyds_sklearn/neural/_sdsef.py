@@ -8,7 +8,7 @@ from sklearn.utils import check_random_state
 
 from .._base import DynamicalSystemMixin, rms_speed
 from ..utils._sklearn import Interval, _fit_context, check_is_fitted
-from ._flow import flow_velocity, init_flow_parameters, latent_distance
+from ._flow import flow_velocity, init_flow_parameters, latent_distance, latent_origin
 
 __all__ = ["SDSEFRegressor"]
 
@@ -88,6 +88,8 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     velocity_scale_ : float
         RMS demonstrated speed (normalised units): the network predicts
         velocities in this unit.
+    latent_origin_ : ndarray of shape (1, n_dims)
+        ``psi(0)``, the attractor's latent image.
     loss_curve_ : ndarray
         Training loss per epoch.
     n_iter_ : int
@@ -204,10 +206,12 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             tol=self.tol,
         )
         self.n_iter_ = len(self.loss_curve_)
+        # psi(0) once, not at every field evaluation of predict and rollout
+        self.latent_origin_ = latent_origin(np, self.params_, Z.shape[1], Z.dtype)
         return self
 
     def _normalised_velocity(self, Z):
-        return self.velocity_scale_ * flow_velocity(np, self.params_, Z)
+        return self.velocity_scale_ * flow_velocity(np, self.params_, Z, self.latent_origin_)
 
     def lyapunov_value(self, X):
         """``V(x) = |psi(z) - psi(0)|^2``, the model's Lyapunov function.
@@ -222,4 +226,4 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             Zero at the attractor only, and decreasing along the field.
         """
         check_is_fitted(self)
-        return latent_distance(self.params_, self._validate_positions(X))
+        return latent_distance(self.params_, self._validate_positions(X), self.latent_origin_)
