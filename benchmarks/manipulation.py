@@ -39,7 +39,8 @@ from plyds_sklearn.metrics import (
     rollout_mse,
 )
 
-from .lasa import DEFAULT_METHODS, METHODS, _certified, _takes_groups, make_methods, summarise, write_csv
+from .lasa import (DEFAULT_METHODS, METHODS, _certified, _takes_groups, make_methods,
+                   read_rows, summarise, write_csv)
 
 PUSH = (0.0, 0.08, 0.0)  # 8 cm sideways, after 2 s
 
@@ -187,22 +188,30 @@ def main(argv=None):
                         help="6 demonstrations, 1 split, small models: a smoke test")
     parser.add_argument("--out", type=Path, default=Path("results"))
     parser.add_argument("--no-plot", action="store_true")
+    parser.add_argument("--from-csv", action="store_true",
+                        help="only rebuild the tables from <out>/manipulation.csv (no figure)")
     args = parser.parse_args(argv)
     if args.quick:
         args.n_demos, args.n_samples, args.n_splits, args.n_rollouts = 6, 100, 1, 1
         args.duration = 10.0
 
     start = perf_counter()
-    estimators = make_estimators(args.quick)
-    datasets = {task: make_manipulation_demos(task, n_demos=args.n_demos,
-                                              n_samples=args.n_samples,
-                                              random_state=args.seed)
-                for task in args.tasks}
-    jobs = [delayed(evaluate)(task, method, estimators[method], datasets[task],
-                              n_splits=args.n_splits, n_rollouts=args.n_rollouts,
-                              duration=args.duration, seed=args.seed)
-            for task in args.tasks for method in args.methods]
-    rows = [row for rows in Parallel(n_jobs=args.n_jobs)(jobs) for row in rows]
+    if args.from_csv:
+        # arm figures are on split 0 only: the other rows have them empty
+        rows = [{key: value for key, value in row.items() if value != ""}
+                for row in read_rows(args.out / "manipulation.csv")]
+        args.no_plot = True
+    else:
+        estimators = make_estimators(args.quick)
+        datasets = {task: make_manipulation_demos(task, n_demos=args.n_demos,
+                                                  n_samples=args.n_samples,
+                                                  random_state=args.seed)
+                    for task in args.tasks}
+        jobs = [delayed(evaluate)(task, method, estimators[method], datasets[task],
+                                  n_splits=args.n_splits, n_rollouts=args.n_rollouts,
+                                  duration=args.duration, seed=args.seed)
+                for task in args.tasks for method in args.methods]
+        rows = [row for rows in Parallel(n_jobs=args.n_jobs)(jobs) for row in rows]
     elapsed = perf_counter() - start
     table = summarise(rows, ["test_rollout_mse", "test_mse", "test_rollout_dtw",
                              "test_rollout_final", "fit_time"])

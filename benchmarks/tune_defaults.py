@@ -52,6 +52,9 @@ CONFIGS = {
     "degree": [{"alpha": 3}, {"alpha": 5}],
     "degree_smoothing": [{"alpha": 5, "smoothing_per_demo": 1e-5}, {"alpha": 6},
                          {"alpha": 6, "smoothing_per_demo": 1e-5}],
+    # the start regions: the first stretch of each demonstration reflected behind
+    # it (results/tune_lead_in.md: this family at the full weight, and the weights)
+    "lead_in": [{"lead_in": 0.05}, {"lead_in": 0.1}, {"lead_in": 0.2}],
     "default": [{}],
 }
 

@@ -15,7 +15,7 @@ from ._lyapunov import lyapunov_gradients, lyapunov_values
 from ._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
 from ._smoothness import default_smoothing
 from ._sos import default_degrees, unverified_certificate
-from ._tube import corrective_samples
+from ._tube import corrective_samples, lead_in_samples
 from .exceptions import CertificateError
 from .utils._sklearn import Interval, StrOptions, _fit_context, check_is_fitted
 
@@ -142,6 +142,17 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         Rate of the pull of the corrective samples: a copy's velocity gains
         ``tube_gain * speed * displacement / extent`` back toward its
         sample.
+    lead_in : float, default=0.1
+        Lead-in samples: the first stretch of each demonstration (this
+        fraction of the data's largest extent, along its path) reflected
+        through its start point, ``2 s - x`` with the velocity of ``x``: the
+        motion continued backward in time, so that a rollout from a start
+        a little behind the demonstrations' (further from the target) is led
+        into them instead of meeting a field the data leave free (they start
+        at rest). They weigh a quarter of the samples they mirror, are left
+        out where another demonstration passes within ``tube_width``, and
+        get corrective samples of their own. The demonstrations are found
+        in ``X`` as for ``smoothing="auto"``; ``0`` disables them.
     eps : float, default=1e-2
         Margin of the certificate: ``Q >= eps I`` and ``-Vdot >= eps |z|^2``
         (see Notes), far above the solver's tolerance (1e-8). It is relative to the
@@ -255,8 +266,8 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     Pairs are compared by the f-step's own objective (loss plus penalties).
 
     Generalisation. A polynomial of degree ``2*alpha`` fitted to thin tubes
-    of data is free between and beyond them. Two convex priors shape it
-    where the data are silent, and neither touches the certificate: the
+    of data is free between and beyond them. Three convex priors shape it
+    where the data are silent, and none touches the certificate: the
     curvature prior (``smoothing``: the mean of ``|Hess f_i|^2`` over the
     data's bounding box widened by 10% on every side, exact because second
     derivatives of monomials are monomials and the mean of a monomial over
@@ -265,7 +276,10 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     prior (``tube_width``, ``tube_gain``: corrective samples beside the
     demonstrations whose velocities lead back to them,
     :mod:`~plyds_sklearn._tube`), which makes rollouts from starts near the
-    demonstrations follow them. The defaults were chosen on LASA motions
+    demonstrations follow them, and the lead-in prior (``lead_in``: each
+    demonstration's first stretch reflected behind its start, at a
+    quarter of the weight), which leads rollouts from starts behind the demonstrations'
+    into them. The defaults were chosen on LASA motions
     that the benchmarks do not test on (``benchmarks/tune_defaults.py``).
 
     References
@@ -295,6 +309,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         "smoothing": [Interval(Real, 0, None, closed="left"), StrOptions({"auto"})],
         "tube_width": [Interval(Real, 0, 0.5, closed="left")],
         "tube_gain": [Interval(Real, 0, None, closed="left")],
+        "lead_in": [Interval(Real, 0, 0.5, closed="both")],
         "eps": [Interval(Real, 0, None, closed="neither")],
         "max_iter": [Interval(Integral, 0, None, closed="left")],
         "tol": [Interval(Real, 0, None, closed="left")],
@@ -315,6 +330,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         smoothing="auto",
         tube_width=0.05,
         tube_gain=6.0,
+        lead_in=0.1,
         eps=1e-2,
         max_iter=5,
         tol=1e-2,
@@ -331,6 +347,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         self.smoothing = smoothing
         self.tube_width = tube_width
         self.tube_gain = tube_gain
+        self.lead_in = lead_in
         self.eps = eps
         self.max_iter = max_iter
         self.tol = tol
@@ -377,17 +394,20 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         return self._store_fit(result, smoothing, demos)
 
     def _training_data(self, Z, Zdot, weights, tube_width=None):
-        """The demonstrations and their corrective samples (per-axis coordinates)."""
+        """The demonstrations with their lead-in and corrective samples (per-axis
+        coordinates)."""
         ratio = self._axis_ratio()
         width = self.tube_width if tube_width is None else tube_width
-        # copies perpendicular to the motion in the user's geometry (isotropic)
-        Z_tube, Zdot_tube, w_tube = corrective_samples(
-            Z * ratio, Zdot * ratio, weights, width=width, gain=self.tube_gain
-        )
-        if not len(w_tube):
-            return Z, Zdot, weights
-        return (np.vstack([Z, Z_tube / ratio]), np.vstack([Zdot, Zdot_tube / ratio]),
-                np.concatenate([weights, w_tube]))
+        # both priors act in the user's geometry (isotropic coordinates)
+        X, V = Z * ratio, Zdot * ratio
+        # where another demonstration passes within the tube, it speaks for itself
+        X_lead, V_lead, w_lead = lead_in_samples(X, V, weights, length=self.lead_in,
+                                                 clearance=width)
+        X, V = np.vstack([X, X_lead]), np.vstack([V, V_lead])
+        w = np.concatenate([weights, w_lead])
+        X_tube, V_tube, w_tube = corrective_samples(X, V, w, width=width, gain=self.tube_gain)
+        return (np.vstack([X, X_tube]) / ratio, np.vstack([V, V_tube]) / ratio,
+                np.concatenate([w, w_tube]))
 
     def _normalise(self, X, y, sample_weight):
         """Validate, set the normalisation attributes, return per-axis ``(Z, Zdot, w)``."""

@@ -9,11 +9,23 @@ with the demonstrated velocity plus a pull back toward the motion
 where the motion stops, at the attractor). Fitting them as data is convex
 (they are least-squares rows like the others) and leaves the certificate
 untouched; the field then both follows the tube and contracts onto it.
+
+Demonstrations start at rest, so at their starts the data say nothing of the
+direction of the field, and a rollout from a start a little *behind* them
+(further from the target, where a new demonstration may well begin) meets a
+field that is free. Lead-in samples fill that in: the first stretch of each
+demonstration reflected through its start point, ``2 s - x`` with the
+velocity of ``x``, is the smooth continuation of the motion backward in
+time (position, direction and speed continuous at ``s``), so the field
+behind a start carries a rollout into it.
 """
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-__all__ = ["corrective_samples", "perpendicular_directions"]
+from .metrics._trajectories import split_demonstrations
+
+__all__ = ["corrective_samples", "lead_in_samples", "perpendicular_directions"]
 
 
 def perpendicular_directions(velocities):
@@ -110,3 +122,79 @@ def corrective_samples(X, velocities, weights, *, width, gain):
     V_copies = velocities[:, None, :] - pull
     w_copies = np.repeat(np.asarray(weights, dtype=float)[moving] / n_copies, n_copies)
     return X_copies.reshape(-1, n_dims), V_copies.reshape(-1, n_dims), w_copies
+
+
+def lead_in_samples(X, velocities, weights, *, length, weight=0.25, clearance=0.0):
+    """The first stretch of each demonstration, reflected through its start.
+
+    For each demonstration (found in ``X`` by the jump from one's last
+    sample to the next one's first,
+    :func:`~plyds_sklearn.metrics.split_demonstrations`) with first point
+    ``s``, every other sample ``x`` within a path length ``length * extent`` of
+    ``s`` gives a sample at ``2 s - x`` with the velocity of ``x`` and
+    ``weight`` times its weight. The reflected stretch joins the
+    demonstration at ``s`` with the same tangent and speed: it is the motion
+    continued backward in time, and makes the field behind each start lead
+    into it. Reflected samples that fall within ``clearance * extent`` of
+    another demonstration are dropped: there the data speak for themselves.
+
+    Parameters
+    ----------
+    X, velocities : ndarray of shape (n_samples, n_dims)
+        Positions and velocities, demonstrations concatenated in time order.
+    weights : ndarray of shape (n_samples,)
+        Sample weights.
+    length : float
+        Length of the reflected stretch, as a fraction of the data's largest
+        extent (the largest ``max - min`` over the coordinates). ``0``
+        returns no samples.
+    weight : float, default=0.25
+        Weight of a reflected sample relative to the sample it mirrors: an
+        extrapolation, it should not compete with the data. A quarter was
+        measured on the tuning set of ``benchmarks/tune_defaults.py``
+        (``benchmarks/results/tune_lead_in.md``): held-out velocity MSE as
+        without lead-in, and no validation rollout ending further than 1%
+        of the extent from the target; half the weight gave slightly better
+        rollouts but three such misses, the full weight a 7% higher MSE with
+        three training demonstrations.
+    clearance : float, default=0.0
+        Distance (fraction of the extent) to the other demonstrations'
+        samples below which a reflected sample is dropped.
+
+    Returns
+    -------
+    X_lead, velocities_lead : ndarray of shape (n_lead, n_dims)
+    weights_lead : ndarray of shape (n_lead,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.array([[3.0, 0.0], [2.0, 0.0], [1.0, 0.0], [0.0, 0.0]])
+    >>> V = np.array([[-1.0, 0.0]] * 3 + [[0.0, 0.0]])
+    >>> Xl, Vl, wl = lead_in_samples(X, V, np.full(4, 0.25), length=0.7)
+    >>> Xl.tolist(), Vl.tolist(), wl.tolist()
+    ([[4.0, 0.0], [5.0, 0.0]], [[-1.0, 0.0], [-1.0, 0.0]], [0.0625, 0.0625])
+    """
+    X = np.asarray(X, dtype=float)
+    velocities = np.asarray(velocities, dtype=float)
+    weights = np.asarray(weights, dtype=float)
+    n_dims = X.shape[1]
+    if length <= 0 or len(X) < 2:
+        empty = np.zeros((0, n_dims))
+        return empty, empty.copy(), np.zeros(0)
+    extent = float(np.max(X.max(axis=0) - X.min(axis=0)))
+    reach = length * extent
+    demos = split_demonstrations(X)
+    out = []
+    for k, demo in enumerate(demos):
+        steps = np.linalg.norm(np.diff(X[demo], axis=0), axis=1)
+        travelled = np.concatenate([[0.0], np.cumsum(steps)])
+        near = demo[(travelled > 0) & (travelled <= reach)]  # the start is its own mirror
+        mirrored = 2.0 * X[demo[0]] - X[near]
+        if clearance > 0 and len(demos) > 1 and len(near):
+            others = np.concatenate([d for j, d in enumerate(demos) if j != k])
+            gap, _ = cKDTree(X[others]).query(mirrored)
+            free = gap > clearance * extent
+            near, mirrored = near[free], mirrored[free]
+        out.append((mirrored, velocities[near], weight * weights[near]))
+    return tuple(np.concatenate(parts) for parts in zip(*out))

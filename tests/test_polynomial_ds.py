@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 from sklearn.exceptions import ConvergenceWarning
 
 from plyds_sklearn import CertificateError, PolynomialDSRegressor
-from plyds_sklearn.metrics import paper_mse
+from plyds_sklearn.metrics import dtw_distance, paper_mse, path_length
 
 from conftest import simulate
 
@@ -112,7 +112,7 @@ def test_recovers_a_known_3d_linear_system():
     rng = np.random.default_rng(0)
     X, y, _ = simulate(lambda X: X @ A.T, rng.normal(size=(5, 3)) * 2, dt=0.02,
                        n_steps=200)
-    model = PolynomialDSRegressor(alpha=1, smoothing=0, tube_width=0).fit(X, y)
+    model = PolynomialDSRegressor(alpha=1, smoothing=0, tube_width=0, lead_in=0).fit(X, y)
     assert model.certificate_.verified
     test_points = rng.normal(size=(100, 3))
     assert_allclose(model.predict(test_points), test_points @ A.T, atol=2e-3)
@@ -126,12 +126,12 @@ def test_recovers_a_known_1d_cubic_system():
 
     X, y, _ = simulate(field, [[-2.0], [1.5], [2.5]], dt=0.01, n_steps=300)
     # no priors: the exact field is a cubic, which the curvature prior would bend
-    model = PolynomialDSRegressor(alpha=2, smoothing=0, tube_width=0).fit(X, y)
+    model = PolynomialDSRegressor(alpha=2, smoothing=0, tube_width=0, lead_in=0).fit(X, y)
     assert model.certificate_.verified
     grid = np.linspace(-2, 2, 41)[:, None]
     assert_allclose(model.predict(grid), field(grid), atol=1e-3)
     # 1-D velocities may be given as a vector
-    model_1d = PolynomialDSRegressor(alpha=2, smoothing=0, tube_width=0).fit(X, y.ravel())
+    model_1d = PolynomialDSRegressor(alpha=2, smoothing=0, tube_width=0, lead_in=0).fit(X, y.ravel())
     assert_allclose(model_1d.coef_, model.coef_)
     assert model.predict(grid).shape == (41, 1)
 
@@ -220,7 +220,7 @@ def test_dataframe_feature_names(spiral_demos):
 
 
 # the curvature and tube priors off: the fit is then the paper's regression
-NO_PRIORS = {"smoothing": 0.0, "tube_width": 0.0}
+NO_PRIORS = {"smoothing": 0.0, "tube_width": 0.0, "lead_in": 0.0}
 
 
 def test_fallback_to_quadratic_lyapunov_is_certified_and_warns(lasa, monkeypatch):
@@ -389,3 +389,27 @@ def test_rollout_in_the_normalised_frame_is_rk4_in_user_units(lasa):
     slow = model.rollout(starts, dt=motion.dt, n_steps=300, max_speed=0.1 * limit)
     assert np.all(np.linalg.norm(np.diff(slow, axis=1), axis=2)
                   <= 0.1 * limit * motion.dt * (1 + 1e-9))
+
+
+def test_lead_in_leads_rollouts_from_behind_the_starts_into_the_motion(lasa):
+    # demonstrations start at rest, so behind their starts the data say
+    # nothing; the reflected lead-in stretch makes the field carry a rollout
+    # from there into the motion (without it, two of these four leave the
+    # S the wrong way round)
+    motion = lasa("Sshape")
+    train = motion.groups < 4
+    X, y = motion.data[train][::4], motion.target[train][::4]
+    extent = np.ptp(X, axis=0).max()
+    starts, demos = [], [d.pos for d in motion.demos[:4]]
+    for demo in demos:
+        back = demo[0] - demo[40]  # against the initial direction of motion
+        starts.append(demo[0] + 0.05 * extent * back / np.linalg.norm(back))
+    errors = {}
+    for lead_in in (0.0, 0.1):
+        model = PolynomialDSRegressor(lead_in=lead_in).fit(X, y)
+        assert model.certificate_.verified
+        paths = model.rollout(np.array(starts), dt=motion.dt, n_steps=2000)
+        errors[lead_in] = np.array([dtw_distance(p, d) / 200 / path_length(d)
+                                    for p, d in zip(paths, demos)])
+    assert errors[0.1].max() < 0.03
+    assert errors[0.1].max() < 0.5 * errors[0.0].max()

@@ -1,0 +1,99 @@
+"""The tube and lead-in priors: samples that shape the field beside and behind the data."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy.spatial.distance import cdist
+
+from plyds_sklearn._tube import corrective_samples, lead_in_samples, perpendicular_directions
+
+
+def _two_demos():
+    # two demonstrations that start at rest, speed up, then stop at the origin
+    t = np.linspace(0, 1, 200)
+    demos = []
+    for start in ([4.0, 1.0], [3.0, -2.0]):
+        s = 3 * t**2 - 2 * t**3  # smooth start and stop
+        pos = np.outer(1 - s, start)
+        vel = np.outer(-(6 * t - 6 * t**2), start)
+        demos.append((pos, vel))
+    X = np.vstack([p for p, _ in demos])
+    V = np.vstack([v for _, v in demos])
+    return X, V, demos
+
+
+def test_perpendicular_directions_are_orthonormal_complements():
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(50, 4))
+    D = perpendicular_directions(v)
+    assert D.shape == (50, 3, 4)
+    assert_allclose(np.einsum("sjd,sd->sj", D, v), 0.0, atol=1e-12)
+    assert_allclose(np.einsum("sjd,skd->sjk", D, D), np.broadcast_to(np.eye(3), (50, 3, 3)),
+                    atol=1e-12)
+
+
+def test_corrective_copies_pull_back_toward_their_sample():
+    X, V, _ = _two_demos()
+    w = np.full(len(X), 1 / len(X))
+    Xc, Vc, wc = corrective_samples(X, V, w, width=0.05, gain=6.0)
+    moving = np.linalg.norm(V, axis=1) > 0
+    assert len(Xc) == 2 * moving.sum()
+    assert wc.sum() == pytest.approx(w[moving].sum())
+    offsets = Xc.reshape(-1, 2, 2) - X[moving][:, None]
+    extent = np.ptp(X, axis=0).max()
+    assert_allclose(np.linalg.norm(offsets, axis=2), 0.05 * extent)
+    # the extra velocity points back to the sample, at gain * speed per extent
+    extra = Vc.reshape(-1, 2, 2) - V[moving][:, None]
+    speeds = np.linalg.norm(V[moving], axis=1)[:, None, None]
+    assert_allclose(extra, -6.0 * speeds * offsets / extent, atol=1e-12)
+
+
+def test_lead_in_reflects_each_demonstration_through_its_own_start():
+    X, V, demos = _two_demos()
+    w = np.full(len(X), 1 / len(X))
+    Xl, Vl, wl = lead_in_samples(X, V, w, length=0.1)
+    reach = 0.1 * np.ptp(X, axis=0).max()
+    assert len(Xl) > 0 and wl.sum() < w.sum()
+    n_first = 0
+    for pos, vel in demos:
+        start = pos[0]
+        travelled = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pos, axis=0),
+                                                                     axis=1))])
+        near = (travelled > 0) & (travelled <= reach)
+        block = slice(n_first, n_first + near.sum())
+        # 2 s - x with the velocity of x: the motion continued backward in time
+        assert_allclose(Xl[block], 2 * start - pos[near])
+        assert_allclose(Vl[block], vel[near])
+        assert_allclose(wl[block], 0.25 / len(X))  # a quarter of the data's weight
+        n_first += near.sum()
+        # behind the start: further from the target than the start
+        assert np.all(np.linalg.norm(Xl[block], axis=1) > np.linalg.norm(start))
+    assert n_first == len(Xl)
+
+
+def test_lead_in_off_and_degenerate_inputs_give_no_samples():
+    X, V, _ = _two_demos()
+    w = np.full(len(X), 1 / len(X))
+    for args in ((X, V, w, 0.0), (X[:1], V[:1], w[:1], 0.1)):
+        Xl, Vl, wl = lead_in_samples(*args[:3], length=args[3])
+        assert Xl.shape == (0, 2) and Vl.shape == (0, 2) and wl.shape == (0,)
+
+
+def test_lead_in_leaves_out_what_another_demonstration_covers():
+    # the second demonstration runs straight through the region behind the
+    # first one's start: reflected samples there are dropped, the others kept
+    t = np.linspace(0, 1, 101)[:, None]
+    first = np.hstack([1 - t, 0 * t])  # (1, 0) -> (0, 0)
+    second = np.hstack([1.5 - 1.5 * t, 0.03 - 0.03 * t])  # just beside, from further out
+    X = np.vstack([first, second])
+    V = np.vstack([np.gradient(first, axis=0), np.gradient(second, axis=0)])
+    w = np.full(len(X), 1 / len(X))
+    every, _, _ = lead_in_samples(X, V, w, length=0.2)
+    clear, _, _ = lead_in_samples(X, V, w, length=0.2, clearance=0.05)
+    extent = np.ptp(X, axis=0).max()
+    n_first = np.sum(every[:, 0] < 1.4)  # the first's reflection: x in (1, 1.3]
+    gap_to_second = cdist(every[:n_first], second).min(axis=1)
+    gap_to_first = cdist(every[n_first:], first).min(axis=1)
+    kept = np.concatenate([gap_to_second, gap_to_first]) > 0.05 * extent
+    assert 0 < kept.sum() < len(every)
+    assert_allclose(clear, every[kept])
