@@ -247,8 +247,8 @@ def plan(args):
                         for b in (1, 2, 3)]
         elif experiment == "ablation":
             variants = [(name, est, {"stability_starts": stability}) for name, est in (
-                ("least squares (alpha=4)", PolynomialLSRegressor(alpha=4)),
-                ("PLYDS (alpha=4)", PolynomialDSRegressor(alpha=4)))]
+                ("least squares (alpha=5)", PolynomialLSRegressor(alpha=5)),
+                ("PLYDS (alpha=5)", PolynomialDSRegressor(alpha=5)))]
         elif experiment == "noise":
             variants = [(f"{name} noise={level}", est, {"noise": level})
                         for level in (0.0, 1.0, 2.0, 5.0) for name, est in chosen.items()]
@@ -449,7 +449,7 @@ def plot_results(rows, experiment, out, quick):
             fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
             for ax, model, title in zip(
                 axes,
-                (PolynomialLSRegressor(alpha=4), PolynomialDSRegressor(alpha=4)),
+                (PolynomialLSRegressor(alpha=5), PolynomialDSRegressor(alpha=5)),
                 ("unconstrained least squares", "certified PLYDS"),
             ):
                 model.fit(data.data, data.target)

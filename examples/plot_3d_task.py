@@ -24,7 +24,7 @@ except ImportError as exc:  # pybullet missing: nothing to record the demos on
 
 if data is not None:
     train = data.groups < 6
-    # in 3-D the defaults are alpha=3, beta=2; the priors tame the thin tube
+    # in 3-D the defaults are alpha=4, beta=1; the priors tame the thin tube
     model = PolynomialDSRegressor()
     model.fit(data.data[train], data.target[train])
     mse = paper_mse(data.target[~train], model.predict(data.data[~train]))

@@ -106,7 +106,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         ``beta=2``: quartic). Ignored when ``lyapunov="quadratic"``.
         ``"auto"`` picks the highest degrees whose semidefinite program stays
         small (:func:`~plyds_sklearn._sos.default_degrees`): ``alpha=5,
-        beta=2`` in 2-D (a fit of about 1-3 s), ``3, 2`` in 3-D, ``3, 1``
+        beta=2`` in 2-D (a fit of about 1-3 s), ``4, 1`` in 3-D, ``3, 1``
         in 4-D, ``2, 1`` in 5-D to 7-D. The cost grows with the number of
         monomials of degree ``alpha + beta - 1`` in ``n_dims`` variables;
         ``beta=1`` is about 8 times faster in 2-D and somewhat less accurate.

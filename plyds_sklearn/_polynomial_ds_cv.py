@@ -108,12 +108,12 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     alphas : array-like of int or "auto", default="auto"
         Half-degrees of the field to try (see :class:`PolynomialDSRegressor`);
         ``"auto"`` is the automatic degree for the data's dimension
-        (:func:`~plyds_sklearn._sos.default_degrees`: 5 in 2-D, 3 in 3-D).
+        (:func:`~plyds_sklearn._sos.default_degrees`: 5 in 2-D, 4 in 3-D).
     smoothings : array-like of float, default=(1e-6, 1e-5, 1e-4)
         Weights of the curvature prior to try.
     betas : array-like of int or "auto", default="auto"
         Half-degrees of the Lyapunov function to try; ``"auto"`` is the
-        automatic one for the data's dimension (2 in 2-D and 3-D).
+        automatic one for the data's dimension (2 in 2-D, 1 in 3-D).
     tube_widths : array-like of float, default=(0.05,)
         Widths of the tube prior (corrective samples) to try; with a rollout
         ``scoring``, a grid such as ``(0.03, 0.08)`` adapts it to the motion.

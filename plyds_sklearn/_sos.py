@@ -50,7 +50,7 @@ __all__ = [
 HIGH_DEGREE_MARGIN = 1e-4
 # alpha="auto" / beta="auto": the first of these pairs whose decrease Gram
 # matrix has at most _MAX_AUTO_GRAM rows
-_AUTO_DEGREES = ((5, 2), (4, 2), (3, 2), (3, 1), (2, 1), (1, 1))
+_AUTO_DEGREES = ((5, 2), (4, 2), (4, 1), (3, 2), (3, 1), (2, 1), (1, 1))
 _MAX_AUTO_GRAM = 35
 
 
@@ -60,16 +60,16 @@ def default_degrees(n_dims, alpha="auto", beta="auto"):
     The cost of a fit is that of its semidefinite program, whose largest
     block is the decrease Gram matrix on the monomials of degree
     ``1..alpha+beta-1``. ``"auto"`` takes the first pair of
-    ``(5, 2), (4, 2), (3, 2), (3, 1), (2, 1), (1, 1)`` that agrees with the values
+    ``(5, 2), (4, 2), (4, 1), (3, 2), (3, 1), (2, 1), (1, 1)`` that agrees with the values
     given and keeps that matrix at most 35 x 35 (a fit of a few tenths of a
-    second to a few seconds): ``(5, 2)`` in 2-D, ``(3, 2)`` in 3-D,
+    second to a few seconds): ``(5, 2)`` in 2-D, ``(4, 1)`` in 3-D,
     ``(3, 1)`` in 4-D, ``(2, 1)`` in 5-D to 7-D, ``(1, 1)`` beyond. A
     given value is kept as it is.
 
     Examples
     --------
     >>> [default_degrees(d) for d in (1, 2, 3, 4, 7, 8)]
-    [(5, 2), (5, 2), (3, 2), (3, 1), (2, 1), (1, 1)]
+    [(5, 2), (5, 2), (4, 1), (3, 1), (2, 1), (1, 1)]
     >>> default_degrees(3, alpha=4), default_degrees(2, beta=1)
     ((4, 1), (5, 1))
     """

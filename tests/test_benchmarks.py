@@ -47,8 +47,8 @@ def test_quick_ablation_shows_the_unconstrained_fit_is_not_stable(lasa_benchmark
     assert lasa_benchmark.main(["ablation", "--quick", "--motions", "Angle",
                                 "--out", str(tmp_path), "--no-progress"]) == 0
     rows = {r["method"]: r for r in csv.DictReader(open(tmp_path / "ablation.csv"))}
-    assert float(rows["PLYDS (alpha=4)"]["test_stability_rate"]) == 1.0
-    assert float(rows["least squares (alpha=4)"]["test_stability_rate"]) < 1.0
+    assert float(rows["PLYDS (alpha=5)"]["test_stability_rate"]) == 1.0
+    assert float(rows["least squares (alpha=5)"]["test_stability_rate"]) < 1.0
     assert (tmp_path / "ablation_Angle_streamlines.png").exists()
 
 

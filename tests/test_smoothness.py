@@ -84,8 +84,9 @@ def test_smoothing_tames_extrapolation_from_one_demonstration(lasa):
     motion = lasa("CShape")
     train, test = motion.groups == 0, motion.groups != 0
     X, y = motion.data[train], motion.target[train]
-    free = PolynomialDSRegressor(alpha=4, smoothing=0).fit(X, y)
-    smooth = PolynomialDSRegressor(alpha=4).fit(X, y)
+    # the lead-in prior off: it tames the extrapolation behind the start as well
+    free = PolynomialDSRegressor(alpha=4, smoothing=0, lead_in=0).fit(X, y)
+    smooth = PolynomialDSRegressor(alpha=4, lead_in=0).fit(X, y)
     assert free.certificate_.verified and smooth.certificate_.verified
     error_free = paper_mse(motion.target[test], free.predict(motion.data[test]))
     error_smooth = paper_mse(motion.target[test], smooth.predict(motion.data[test]))

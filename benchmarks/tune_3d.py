@@ -1,0 +1,101 @@
+"""How the 3-D defaults were chosen, on manipulation demonstrations no benchmark tests on.
+
+The manipulation benchmark (``benchmarks/manipulation.py``) records its 50
+demonstrations per task with ``random_state=0``; the tuning data here are
+recorded with ``random_state=1`` (same tasks, other demonstrations), and
+split twice (70 % train) by ``GroupShuffleSplit(random_state=1)``. For each
+configuration it prints, against LPV-DS fitted on the same demonstrations,
+the geometric mean over the 6 task-splits of the held-out time-aligned
+rollout MSE ratio (the paper's Table 1 metric), of the relative-DTW ratio
+and of the velocity MSE ratio, the per-split rollout MSE ratios and the
+largest distance to the target at the end of a rollout (twice the
+demonstration's duration)::
+
+    python -m benchmarks.tune_3d [--configs degree|lead_in|...] [--n-jobs 2]
+"""
+
+import argparse
+import json
+import sys
+import warnings
+
+import numpy as np
+from joblib import Parallel, delayed
+from sklearn.model_selection import GroupShuffleSplit
+
+from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor
+from plyds_sklearn.datasets import make_manipulation_demos, manipulation_task_names
+from plyds_sklearn.metrics import paper_mse, reproduction_errors
+
+TUNING_SEED = 1  # the benchmark's demonstrations are recorded with seed 0
+CONFIGS = {
+    "degree": [{"alpha": 3, "beta": 2, "lead_in": 0.1}, {"alpha": 3, "beta": 2, "lead_in": 0.0},
+               {"alpha": 4, "beta": 1, "lead_in": 0.1}, {"alpha": 3, "beta": 2, "lead_in": 0.2},
+               {"alpha": 3, "beta": 2, "tube_width": 0.03, "tube_gain": 10}],
+    "priors": [{"alpha": 4, "beta": 1, "lead_in": 0.2},
+               {"alpha": 4, "beta": 1, "tube_width": 0.08, "tube_gain": 4},
+               {"alpha": 4, "beta": 1, "smoothing": 1e-5},
+               {"alpha": 4, "beta": 1, "smoothing": 1e-6},
+               {"alpha": 4, "beta": 1, "lead_in": 0.0}],
+    "default": [{}],
+}
+
+
+def _split(task, split, configs):
+    data = make_manipulation_demos(task, n_demos=50, n_samples=250, random_state=TUNING_SEED)
+    splitter = GroupShuffleSplit(n_splits=2, train_size=0.7, random_state=TUNING_SEED)
+    train, test = list(splitter.split(data.data, groups=data.groups))[split]
+    held_out = [data.demos[k].pos for k in np.unique(data.groups[test])]
+    rows = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for config in [None, *configs]:
+            model = (LPVDSRegressor(random_state=0) if config is None
+                     else PolynomialDSRegressor(**config))
+            model.fit(data.data[train], data.target[train])
+            errors = reproduction_errors(model, held_out, dt=data.dt)
+            rows.append({"config": "LPV-DS" if config is None else json.dumps(config),
+                         "task": task, "split": split,
+                         "rollout_mse": float(np.mean(errors["mse"])),
+                         "dtw": float(np.mean(errors["relative_dtw"])),
+                         "mse": paper_mse(data.target[test], model.predict(data.data[test])),
+                         "final": float(np.max(errors["final_error"]))})
+    return rows
+
+
+def summarise(rows):
+    reference = {(r["task"], r["split"]): r for r in rows if r["config"] == "LPV-DS"}
+
+    def geo(config, key):
+        ratios = [r[key] / reference[(r["task"], r["split"])][key]
+                  for r in rows if r["config"] == config]
+        return float(np.exp(np.mean(np.log(ratios)))), ratios
+
+    lines = ["| configuration | rollout MSE ratio | DTW ratio | velocity MSE ratio "
+             "| rollout MSE ratio per task-split | largest final distance (mm) |",
+             "|---|---|---|---|---|---|"]
+    for config in dict.fromkeys(r["config"] for r in rows):
+        rollout, per_split = geo(config, "rollout_mse")
+        final = max(r["final"] for r in rows if r["config"] == config)
+        lines.append(f"| `{config}` | {rollout:.3f} | {geo(config, 'dtw')[0]:.3f} "
+                     f"| {geo(config, 'mse')[0]:.3f} "
+                     f"| {' '.join(f'{v:.2f}' for v in per_split)} | {final:.1f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.tune_3d",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("--configs", nargs="+", default=["default"], choices=list(CONFIGS))
+    parser.add_argument("--n-jobs", type=int, default=1)
+    args = parser.parse_args(argv)
+    configs = [c for name in args.configs for c in CONFIGS[name]]
+    results = Parallel(n_jobs=args.n_jobs)(
+        delayed(_split)(task, split, configs)
+        for task in manipulation_task_names() for split in range(2))
+    print(summarise([row for rows in results for row in rows]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
