@@ -185,16 +185,18 @@ def lead_in_samples(X, velocities, weights, *, length, weight=0.25, clearance=0.
     extent = float(np.max(X.max(axis=0) - X.min(axis=0)))
     reach = length * extent
     demos = split_demonstrations(X)
+    labels = np.repeat(np.arange(len(demos)), [len(d) for d in demos])
+    # one tree for every demonstration's clearance test
+    tree = cKDTree(X) if clearance > 0 and len(demos) > 1 else None
     out = []
     for k, demo in enumerate(demos):
         steps = np.linalg.norm(np.diff(X[demo], axis=0), axis=1)
         travelled = np.concatenate([[0.0], np.cumsum(steps)])
         near = demo[(travelled > 0) & (travelled <= reach)]  # the start is its own mirror
         mirrored = 2.0 * X[demo[0]] - X[near]
-        if clearance > 0 and len(demos) > 1 and len(near):
-            others = np.concatenate([d for j, d in enumerate(demos) if j != k])
-            gap, _ = cKDTree(X[others]).query(mirrored)
-            free = gap > clearance * extent
+        if tree is not None and len(near):
+            neighbours = tree.query_ball_point(mirrored, clearance * extent)
+            free = np.array([np.all(labels[i] == k) for i in neighbours], dtype=bool)
             near, mirrored = near[free], mirrored[free]
         out.append((mirrored, velocities[near], weight * weights[near]))
     return tuple(np.concatenate(parts) for parts in zip(*out))
