@@ -277,10 +277,11 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     demonstrations whose velocities lead back to them,
     :mod:`~plyds_sklearn._tube`), which makes rollouts from starts near the
     demonstrations follow them, and the lead-in prior (``lead_in``: each
-    demonstration's first stretch reflected behind its start, at a
-    quarter of the weight), which leads rollouts from starts behind the demonstrations'
-    into them. The defaults were chosen on LASA motions
-    that the benchmarks do not test on (``benchmarks/tune_defaults.py``).
+    demonstration's first stretch reflected behind its start, at a quarter
+    of the weight), which leads rollouts from starts behind the
+    demonstrations' into them. The defaults were chosen on LASA motions that
+    the benchmarks do not test on (``benchmarks/tune_defaults.py``; 3-D:
+    ``benchmarks/tune_3d.py``).
 
     References
     ----------

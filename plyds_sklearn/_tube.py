@@ -185,9 +185,10 @@ def lead_in_samples(X, velocities, weights, *, length, weight=0.25, clearance=0.
     extent = float(np.max(X.max(axis=0) - X.min(axis=0)))
     reach = length * extent
     demos = split_demonstrations(X)
-    labels = np.repeat(np.arange(len(demos)), [len(d) for d in demos])
-    # one tree for every demonstration's clearance test
-    tree = cKDTree(X) if clearance > 0 and len(demos) > 1 else None
+    tree = None
+    if clearance > 0 and len(demos) > 1:  # one tree for every demonstration's test
+        tree = cKDTree(X)
+        labels = np.repeat(np.arange(len(demos)), [len(d) for d in demos])
     out = []
     for k, demo in enumerate(demos):
         steps = np.linalg.norm(np.diff(X[demo], axis=0), axis=1)

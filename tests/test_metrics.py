@@ -22,6 +22,8 @@ from plyds_sklearn.metrics import (
     velocity_rmse_scorer,
 )
 
+from conftest import NO_PRIORS
+
 
 @pytest.mark.parametrize("n_dims", [1, 2, 3])
 def test_paper_mse_is_half_dims_times_sklearn_mse(n_dims):
@@ -85,7 +87,7 @@ def test_split_and_final_error(spiral_demos):
 def test_reproduction_errors_and_stability_rate(spiral_demos):
     X, y, groups = spiral_demos
     # no priors: the exact field is linear, and the tube would pull toward the data
-    model = PolynomialDSRegressor(alpha=1, beta=1, smoothing=0, tube_width=0, lead_in=0).fit(X, y)
+    model = PolynomialDSRegressor(alpha=1, beta=1, **NO_PRIORS).fit(X, y)
     demos = [X[groups == g] for g in np.unique(groups)]
     errors = reproduction_errors(model, demos, dt=0.02, horizon=1.0)
     # a linear system learned from its own trajectories reproduces them
@@ -123,7 +125,7 @@ def test_scorers_work_in_cross_validate(spiral_demos):
         "dtw": make_rollout_scorer("dtw", dt=0.02, horizon=1.0),
         "sea": make_rollout_scorer("sea", dt=0.02, horizon=1.0),
     }
-    exact = PolynomialDSRegressor(alpha=1, beta=1, smoothing=0, tube_width=0, lead_in=0)
+    exact = PolynomialDSRegressor(alpha=1, beta=1, **NO_PRIORS)
     result = cross_validate(exact, X, y, groups=groups,
                             cv=GroupKFold(n_splits=3), scoring=scoring)
     for key in scoring:

@@ -10,7 +10,7 @@ from sklearn.exceptions import ConvergenceWarning
 from plyds_sklearn import CertificateError, PolynomialDSRegressor
 from plyds_sklearn.metrics import dtw_distance, paper_mse, path_length
 
-from conftest import simulate
+from conftest import NO_PRIORS, simulate
 
 MOTIONS = ["Sine", "Angle", "CShape"]
 
@@ -112,7 +112,7 @@ def test_recovers_a_known_3d_linear_system():
     rng = np.random.default_rng(0)
     X, y, _ = simulate(lambda X: X @ A.T, rng.normal(size=(5, 3)) * 2, dt=0.02,
                        n_steps=200)
-    model = PolynomialDSRegressor(alpha=1, smoothing=0, tube_width=0, lead_in=0).fit(X, y)
+    model = PolynomialDSRegressor(alpha=1, **NO_PRIORS).fit(X, y)
     assert model.certificate_.verified
     test_points = rng.normal(size=(100, 3))
     assert_allclose(model.predict(test_points), test_points @ A.T, atol=2e-3)
@@ -126,12 +126,12 @@ def test_recovers_a_known_1d_cubic_system():
 
     X, y, _ = simulate(field, [[-2.0], [1.5], [2.5]], dt=0.01, n_steps=300)
     # no priors: the exact field is a cubic, which the curvature prior would bend
-    model = PolynomialDSRegressor(alpha=2, smoothing=0, tube_width=0, lead_in=0).fit(X, y)
+    model = PolynomialDSRegressor(alpha=2, **NO_PRIORS).fit(X, y)
     assert model.certificate_.verified
     grid = np.linspace(-2, 2, 41)[:, None]
     assert_allclose(model.predict(grid), field(grid), atol=1e-3)
     # 1-D velocities may be given as a vector
-    model_1d = PolynomialDSRegressor(alpha=2, smoothing=0, tube_width=0, lead_in=0).fit(X, y.ravel())
+    model_1d = PolynomialDSRegressor(alpha=2, **NO_PRIORS).fit(X, y.ravel())
     assert_allclose(model_1d.coef_, model.coef_)
     assert model.predict(grid).shape == (41, 1)
 
@@ -217,10 +217,6 @@ def test_dataframe_feature_names(spiral_demos):
     assert list(model.feature_names_in_) == ["px", "py"]
     assert "(px - 0)" in model.equations()
     assert_allclose(model.predict(frame), PolynomialDSRegressor(alpha=1).fit(X, y).predict(X))
-
-
-# the curvature and tube priors off: the fit is then the paper's regression
-NO_PRIORS = {"smoothing": 0.0, "tube_width": 0.0, "lead_in": 0.0}
 
 
 def test_fallback_to_quadratic_lyapunov_is_certified_and_warns(lasa, monkeypatch):

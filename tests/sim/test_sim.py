@@ -15,6 +15,8 @@ from plyds_sklearn.sim import (
     run_policy,
 )
 
+from conftest import NO_PRIORS
+
 pybullet = pytest.importorskip("pybullet")
 
 from plyds_sklearn.datasets import make_manipulation_demos, manipulation_task_names  # noqa: E402
@@ -240,7 +242,7 @@ def test_arm_avoids_a_ball_in_3d(arm, pick_and_place):
 def test_thin_3d_demos_fit_through_the_regularised_retry(pick_and_place):
     # degree 6 on four thin 3-D paths: Clarabel's first factorisation fails
     # (without the priors, which regularise the problem enough to need no retry)
-    policy = PolynomialDSRegressor(alpha=3, beta=1, smoothing=0, tube_width=0, lead_in=0).fit(
+    policy = PolynomialDSRegressor(alpha=3, beta=1, **NO_PRIORS).fit(
         pick_and_place.data, pick_and_place.target)
     assert policy.certificate_.verified
     assert any(record["retried"] for record in policy.fit_history_)
