@@ -49,6 +49,7 @@ __all__ = [
     "field_program",
     "fit_certified_field",
     "regression_factor",
+    "warm_lyapunov_start",
 ]
 
 # beyond this condition number of the scaled factor, do not invert it
@@ -273,9 +274,9 @@ class _Fitter:
         When the solve succeeds but the repaired Gram matrix falls short of
         positive definite (an ill-conditioned problem whose solver error
         exceeds the small high-degree margin), the step is solved once more
-        with a 100 times larger high-degree margin.
+        with a 10 times larger high-degree margin.
         """
-        for margin in (HIGH_DEGREE_MARGIN, 100 * HIGH_DEGREE_MARGIN):
+        for margin in (HIGH_DEGREE_MARGIN, 10 * HIGH_DEGREE_MARGIN):
             builder = field_program(
                 self.structure, lyapunov_gram, self.R, self.B, self.transform,
                 eps=self.eps, lambda1=self.lambda1, lambda2=self.lambda2,
@@ -368,6 +369,27 @@ def data_lyapunov_starts(Z, Zdot, weights, *, beta, eps, solver="CLARABEL",
         if Q_data is not None:
             starts.append((_lift_gram(Q_data, basis, eps), f"data (beta={degree})"))
     return starts, history
+
+
+def warm_lyapunov_start(result):
+    """The certified ``V`` of a fit as the only start of a neighbouring fit.
+
+    A fit with nearby hyperparameters on the same data (the next value of
+    a smoothing path) usually admits a certified field for the same ``V``,
+    so one f-step from it replaces the two data starts of
+    :func:`data_lyapunov_starts` (``lyapunov_starts`` of
+    :func:`fit_certified_field`).
+
+    Parameters
+    ----------
+    result : CertifiedField
+
+    Returns
+    -------
+    starts : list of (ndarray, str)
+    """
+    path = result.lyapunov_path.split("+")[0]
+    return [(result.lyapunov_gram, f"warm ({path})")]
 
 
 def fit_certified_field(

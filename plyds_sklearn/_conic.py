@@ -28,6 +28,7 @@ __all__ = [
     "ConicProgram",
     "ConicSolution",
     "ProgramBuilder",
+    "SOLVER_TOLERANCE",
     "solve_conic",
     "triangle_indices",
     "triangle_to_matrix",
@@ -62,6 +63,15 @@ def _triangle_scaling(size):
     rows, cols = triangle_indices(size)
     return np.where(rows == cols, 1.0, _SQRT2)
 
+
+# Clarabel's stopping tolerances (relative gap, absolute gap, feasibility) on
+# the direct path, unless solver_options set them. Clarabel's own default is
+# 1e-8; every solution is verified independently with margins well above
+# 1e-7 (HIGH_DEGREE_MARGIN), and the last decade of accuracy costs about one
+# iteration in seven (benchmarks/bench_speed.py). Tests derive their
+# tolerances from this value.
+SOLVER_TOLERANCE = 1e-7
+_TOLERANCE_SETTINGS = ("tol_gap_rel", "tol_gap_abs", "tol_feas")
 
 # Clarabel statuses after which a solve is retried once with more regularisation
 _RETRY_STATUSES = ("NumericalError", "InsufficientProgress")
@@ -293,7 +303,9 @@ def solve_conic(program, solver="CLARABEL", *, backend=None, solver_options=None
         cvxpy otherwise.
     solver_options : dict, default=None
         Keyword arguments for the solver (Clarabel settings or cvxpy's
-        ``solve`` options).
+        ``solve`` options). On Clarabel's own interface the stopping
+        tolerances ``tol_gap_rel``, ``tol_gap_abs`` and ``tol_feas`` default
+        to :data:`SOLVER_TOLERANCE`.
 
     Returns
     -------
@@ -317,6 +329,7 @@ def _solve_clarabel(program, options):
     import clarabel
 
     start = perf_counter()
+    options = {**dict.fromkeys(_TOLERANCE_SETTINGS, SOLVER_TOLERANCE), **options}
     F = program.F
     P = sparse.triu((F.T @ F).tocsc(), format="csc")
     q = program.c - F.T @ program.g

@@ -46,8 +46,13 @@ __all__ = [
     "verify_certificate",
 ]
 
-# margin of G on monomials of degree >= 2, relative to eps
-HIGH_DEGREE_MARGIN = 1e-4
+# margin of G on monomials of degree >= 2, relative to eps. The verification
+# accepts G when its smallest eigenvalue exceeds 1e-9 of its largest entry,
+# and G's entries reach 1e3..1e4 on LASA at alpha=5: at 1e-4 (eps * 1e-4 =
+# 1e-6) the solver's G sat on that floor and one f-step in three failed
+# verification and was solved again; at 1e-2 almost none do, and the
+# training loss moved by less than 0.1% (benchmarks/results/speed.txt).
+HIGH_DEGREE_MARGIN = 1e-2
 # alpha="auto" / beta="auto": the first of these pairs whose decrease Gram
 # matrix has at most _MAX_AUTO_GRAM rows
 _AUTO_DEGREES = ((5, 2), (4, 2), (4, 1), (3, 2), (3, 1), (2, 1), (1, 1))

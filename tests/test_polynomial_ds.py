@@ -9,6 +9,7 @@ from sklearn.exceptions import ConvergenceWarning
 
 from plyds_sklearn import CertificateError, PolynomialDSRegressor
 from plyds_sklearn.metrics import dtw_distance, paper_mse, path_length
+from plyds_sklearn._conic import SOLVER_TOLERANCE
 
 from conftest import NO_PRIORS, simulate
 
@@ -147,12 +148,12 @@ def test_change_of_units_gives_the_same_field(lasa):
     speed = _rms(y)
     # The programs are identical up to rounding, which the interior point
     # amplifies to about its own tolerance: Clarabel stops at a relative gap
-    # of 1e-8, and on a strongly convex objective a gap of delta moves the
-    # minimiser by O(sqrt(delta)) = 1e-4 in the loss metric (RMS velocity
+    # of SOLVER_TOLERANCE, and on a strongly convex objective a gap of delta
+    # moves the minimiser by O(sqrt(delta)) in the loss metric (RMS velocity
     # relative to the RMS speed); 10x that for the alternation's path.
     # Coefficients are not compared: a near-flat direction of the loss
     # moves them further with no effect on the field.
-    tol = 10 * np.sqrt(1e-8)
+    tol = 10 * np.sqrt(SOLVER_TOLERANCE)
     scaled = PolynomialDSRegressor(alpha=2).fit(1000 * X, 1000 * y)
     assert _rms(scaled.predict(1000 * X) / 1000 - base.predict(X)) < tol * speed
     assert_allclose(scaled.training_loss_ / 1000**2, base.training_loss_, rtol=tol)
