@@ -25,10 +25,10 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import PolynomialFeatures
 
 from plyds_sklearn import PolynomialDSRegressor
-from plyds_sklearn._certified_fit import _Fitter, field_program
-from plyds_sklearn._conic import solve_conic
-from plyds_sklearn._lyapunov import quadratic_lyapunov_gram
-from plyds_sklearn._sos import decrease_structure
+from plyds_sklearn._core._certified_fit import _Fitter, field_program
+from plyds_sklearn._core._conic import solve_conic
+from plyds_sklearn._core._lyapunov import quadratic_lyapunov_gram
+from plyds_sklearn._core._sos import decrease_structure
 from plyds_sklearn.datasets import load_lasa
 
 try:  # run as a script from benchmarks/, or imported as benchmarks.bench_fit_time

@@ -34,8 +34,8 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import PolynomialFeatures
 
 from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor, PolynomialDSRegressorCV
-from plyds_sklearn._rollout import rk4_rollout
-from plyds_sklearn._sos import default_degrees
+from plyds_sklearn._core._rollout import rk4_rollout
+from plyds_sklearn._core._sos import default_degrees
 from plyds_sklearn.datasets import load_lasa
 
 # cProfile entries whose cumulative time is each stage's

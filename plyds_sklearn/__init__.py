@@ -17,7 +17,7 @@ plyds_sklearn`` stays fast and quiet.
 from ._mixture import QuadraticCertificate
 from ._polynomial_ds import PolynomialDSRegressor, PolynomialLyapunov
 from ._polynomial_ds_cv import PolynomialDSRegressorCV
-from ._sos import Certificate
+from ._core._sos import Certificate
 from .baselines import BCRegressor, LPVDSRegressor, PolynomialLSRegressor, SEDSRegressor
 from .exceptions import CertificateError
 from ._verify import verify_certificate

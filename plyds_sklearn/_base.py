@@ -11,7 +11,7 @@ import warnings
 
 import numpy as np
 
-from ._rollout import check_rollout_arguments, rk4_rollout
+from ._core._rollout import check_rollout_arguments, rk4_rollout
 from .utils._sklearn import check_is_fitted, validate_data
 
 __all__ = ["DynamicalSystemMixin", "rms_speed", "unchecked_velocity"]

@@ -9,13 +9,13 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.exceptions import ConvergenceWarning
 
 from ._base import DynamicalSystemMixin
-from ._certified_fit import fit_certified_field
-from ._conic import check_solver
-from ._lyapunov import lyapunov_gradients, lyapunov_values
-from ._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
-from ._smoothness import default_smoothing
-from ._sos import default_degrees, unverified_certificate
-from ._tube import corrective_samples, lead_in_samples
+from ._core._certified_fit import fit_certified_field
+from ._core._conic import check_solver
+from ._core._lyapunov import lyapunov_gradients, lyapunov_values
+from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
+from ._core._smoothness import default_smoothing
+from ._core._sos import default_degrees, unverified_certificate
+from ._core._tube import corrective_samples, lead_in_samples
 from .exceptions import CertificateError
 from .utils._sklearn import Interval, StrOptions, _fit_context, check_is_fitted
 
@@ -105,7 +105,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         Half-degree of the Lyapunov function (``beta=1``: quadratic ``V``,
         ``beta=2``: quartic). Ignored when ``lyapunov="quadratic"``.
         ``"auto"`` picks the highest degrees whose semidefinite program stays
-        small (:func:`~plyds_sklearn._sos.default_degrees`): ``alpha=5,
+        small (:func:`~plyds_sklearn._core._sos.default_degrees`): ``alpha=5,
         beta=2`` in 2-D (a fit of about 1-3 s), ``4, 1`` in 3-D, ``3, 1``
         in 4-D, ``2, 1`` in 5-D to 7-D. The cost grows with the number of
         monomials of degree ``alpha + beta - 1`` in ``n_dims`` variables;
@@ -130,7 +130,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         (see Notes). It keeps the field from bending freely between and
         beyond the demonstrations. ``"auto"`` is ``3e-5`` divided by the
         number of demonstrations found in ``X`` (at most 10; see
-        :func:`~plyds_sklearn._smoothness.default_smoothing`);
+        :func:`~plyds_sklearn._core._smoothness.default_smoothing`);
         :class:`PolynomialDSRegressorCV` chooses it by cross-validation.
     tube_width : float, default=0.05
         Corrective samples: each sample is copied at this distance (a
@@ -272,10 +272,10 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     data's bounding box widened by 10% on every side, exact because second
     derivatives of monomials are monomials and the mean of a monomial over
     a box is a product of one-dimensional moments; folded into the
-    least-squares factor, :mod:`~plyds_sklearn._smoothness`), and the tube
+    least-squares factor, :mod:`~plyds_sklearn._core._smoothness`), and the tube
     prior (``tube_width``, ``tube_gain``: corrective samples beside the
     demonstrations whose velocities lead back to them,
-    :mod:`~plyds_sklearn._tube`), which makes rollouts from starts near the
+    :mod:`~plyds_sklearn._core._tube`), which makes rollouts from starts near the
     demonstrations follow them, and the lead-in prior (``lead_in``: each
     demonstration's first stretch reflected behind its start, at a quarter
     of the weight), which leads rollouts from starts behind the

@@ -10,12 +10,12 @@ from sklearn.base import clone
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import check_scoring
 
-from ._certified_fit import data_lyapunov_starts, fit_certified_field, warm_lyapunov_start
-from ._conic import check_solver
-from ._folds import demonstration_folds, demonstration_groups, sampling_time
-from ._polynomial import evaluate_monomials, monomial_exponents
+from ._core._certified_fit import data_lyapunov_starts, fit_certified_field, warm_lyapunov_start
+from ._core._conic import check_solver
+from ._core._folds import demonstration_folds, demonstration_groups, sampling_time
+from ._core._polynomial import evaluate_monomials, monomial_exponents
 from ._polynomial_ds import PolynomialDSRegressor
-from ._sos import default_degrees
+from ._core._sos import default_degrees
 from .exceptions import CertificateError
 from .metrics import make_rollout_scorer, paper_mse_scorer
 from .utils._sklearn import Interval, StrOptions, _fit_context, validate_data
@@ -112,7 +112,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     alphas : array-like of int or "auto", default="auto"
         Half-degrees of the field to try (see :class:`PolynomialDSRegressor`);
         ``"auto"`` is the automatic degree for the data's dimension
-        (:func:`~plyds_sklearn._sos.default_degrees`: 5 in 2-D, 4 in 3-D).
+        (:func:`~plyds_sklearn._core._sos.default_degrees`: 5 in 2-D, 4 in 3-D).
     smoothings : array-like of float, default=(1e-6, 1e-5, 1e-4)
         Weights of the curvature prior to try.
     betas : array-like of int or "auto", default="auto"
@@ -133,7 +133,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         rollouts from each held-out demonstration's start, for twice its
         duration (:func:`~plyds_sklearn.metrics.reproduction_errors`), with
         the time step estimated from the data
-        (:func:`~plyds_sklearn._folds.sampling_time`); segments of a single
+        (:func:`~plyds_sklearn._core._folds.sampling_time`); segments of a single
         demonstration are rolled out for their own duration.
     n_blocks : int, default=5
         With a single demonstration, the number of contiguous segments it

@@ -3,8 +3,8 @@
 import numpy as np
 
 from ._mixture import verify_quadratic_certificate
-from ._sos import decrease_structure, unverified_certificate
-from ._sos import verify_certificate as _verify_sos
+from ._core._sos import decrease_structure, unverified_certificate
+from ._core._sos import verify_certificate as _verify_sos
 from .utils._sklearn import check_is_fitted
 
 __all__ = ["verify_certificate"]
@@ -50,7 +50,7 @@ def verify_certificate(estimator):
     ``G``. The polynomial identity ``-(grad V . f) = w^T G w`` is rebuilt
     coefficient by coefficient from the coefficients, the mismatch is
     projected out of ``G``, and ``Q`` and the repaired ``G`` must be positive
-    definite (:func:`plyds_sklearn._sos.verify_certificate`). A model whose
+    definite (:func:`plyds_sklearn._core._sos.verify_certificate`). A model whose
     coefficients were edited afterwards is verified only if the edited field
     is still provably stable with these ``V`` and ``G``. For
     :class:`SEDSRegressor` (``P = I``) and :class:`LPVDSRegressor` (learned

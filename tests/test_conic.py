@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from plyds_sklearn._conic import (
+from plyds_sklearn._core._conic import (
     ProgramBuilder,
     solve_conic,
     triangle_indices,

@@ -109,7 +109,7 @@ def test_bad_parameters_are_rejected(name, case, only, params, error, match, dat
 
 
 def test_unknown_solver_fails_before_solving(data, monkeypatch):
-    import plyds_sklearn._certified_fit as core
+    import plyds_sklearn._core._certified_fit as core
 
     calls = []
     monkeypatch.setattr(core, "solve_conic", lambda *a, **k: calls.append(1))

@@ -3,7 +3,7 @@ import pytest
 from numpy.testing import assert_allclose
 from sklearn.preprocessing import PolynomialFeatures
 
-from plyds_sklearn._polynomial import (
+from plyds_sklearn._core._polynomial import (
     MonomialIndex,
     evaluate_monomials,
     format_polynomial,
@@ -54,7 +54,7 @@ def test_format_polynomial():
 @pytest.mark.parametrize("n_dims, degree", [(1, 5), (2, 8), (3, 6), (7, 4)])
 def test_recurrence_and_power_table_agree(n_dims, degree):
     # many points take the recurrence (one product per monomial), few the table
-    from plyds_sklearn._polynomial import (
+    from plyds_sklearn._core._polynomial import (
         _RECURRENCE_MIN_POINTS,
         _evaluate_from_powers,
         _power_table,

@@ -9,7 +9,7 @@ from sklearn.exceptions import ConvergenceWarning
 
 from plyds_sklearn import CertificateError, PolynomialDSRegressor
 from plyds_sklearn.metrics import dtw_distance, paper_mse, path_length
-from plyds_sklearn._conic import SOLVER_TOLERANCE
+from plyds_sklearn._core._conic import SOLVER_TOLERANCE
 
 from conftest import NO_PRIORS, simulate
 
@@ -224,7 +224,7 @@ def test_fallback_to_quadratic_lyapunov_is_certified_and_warns(lasa, monkeypatch
     # make every data V-step infeasible (as a V fitted to the data alone can
     # leave no certified field, DESIGN section 6): the fit must start from the
     # quadratic V, refine, stay certified and say so
-    import plyds_sklearn._certified_fit as core
+    import plyds_sklearn._core._certified_fit as core
 
     def infeasible(*args, **kwargs):
         builder = data_program(*args, **kwargs)
@@ -282,7 +282,7 @@ def test_solver_failure_raises_certificate_error(spiral_demos):
 
 
 def test_unverified_certificate_raises_or_warns(spiral_demos, monkeypatch):
-    import plyds_sklearn._certified_fit as core
+    import plyds_sklearn._core._certified_fit as core
 
     def tampered(structure, Q, coef, gram, *, eps):
         # hand the real verifier the reversed, unstable field
@@ -372,7 +372,7 @@ def test_one_demonstration_is_certified(lasa):
 def test_rollout_in_the_normalised_frame_is_rk4_in_user_units(lasa):
     # rollouts integrate in the model's per-axis coordinates; the paths must be
     # those of RK4 on the user-unit field, with the same speed limit
-    from plyds_sklearn._rollout import rk4_rollout
+    from plyds_sklearn._core._rollout import rk4_rollout
 
     motion = lasa("Angle")
     model = PolynomialDSRegressor(alpha=2, beta=1).fit(motion.data, motion.target)

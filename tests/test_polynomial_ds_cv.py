@@ -6,8 +6,8 @@ from numpy.testing import assert_allclose
 from sklearn.model_selection import GroupKFold, LeaveOneGroupOut
 
 from plyds_sklearn import PolynomialDSRegressor, PolynomialDSRegressorCV
-from plyds_sklearn._certified_fit import fit_certified_field, warm_lyapunov_start
-from plyds_sklearn._folds import demonstration_folds, demonstration_groups
+from plyds_sklearn._core._certified_fit import fit_certified_field, warm_lyapunov_start
+from plyds_sklearn._core._folds import demonstration_folds, demonstration_groups
 from plyds_sklearn.metrics import paper_mse
 
 
@@ -129,7 +129,7 @@ def test_groups_of_the_wrong_length_are_rejected(sine):
 def test_rollout_scoring_chooses_on_held_out_rollouts(sine, lasa):
     X, y, groups = sine
     # the time step is recovered from positions and velocities
-    from plyds_sklearn._folds import sampling_time
+    from plyds_sklearn._core._folds import sampling_time
 
     motion = lasa("Sine")
     assert sampling_time(motion.data, motion.target, motion.groups) == pytest.approx(

@@ -5,9 +5,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from plyds_sklearn import PolynomialDSRegressor
-from plyds_sklearn._certified_fit import regression_factor
-from plyds_sklearn._polynomial import evaluate_monomials, monomial_exponents
-from plyds_sklearn._smoothness import curvature_factor, curvature_gram, smoothing_box
+from plyds_sklearn._core._certified_fit import regression_factor
+from plyds_sklearn._core._polynomial import evaluate_monomials, monomial_exponents
+from plyds_sklearn._core._smoothness import curvature_factor, curvature_gram, smoothing_box
 from plyds_sklearn.metrics import paper_mse
 
 

@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from plyds_sklearn._conic import triangle_indices
-from plyds_sklearn._lyapunov import lyapunov_gradients
-from plyds_sklearn._polynomial import evaluate_monomials
-from plyds_sklearn._sos import decrease_structure, verify_certificate
+from plyds_sklearn._core._conic import triangle_indices
+from plyds_sklearn._core._lyapunov import lyapunov_gradients
+from plyds_sklearn._core._polynomial import evaluate_monomials
+from plyds_sklearn._core._sos import decrease_structure, verify_certificate
 
 
 def _random_spd(n, rng):

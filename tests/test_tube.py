@@ -5,7 +5,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.spatial.distance import cdist
 
-from plyds_sklearn._tube import corrective_samples, lead_in_samples, perpendicular_directions
+from plyds_sklearn._core._tube import corrective_samples, lead_in_samples, perpendicular_directions
 
 
 def _two_demos():

@@ -9,15 +9,15 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.mixture import GaussianMixture
 
 from .._base import DynamicalSystemMixin, rms_speed
-from .._certified_fit import regression_factor
-from .._conic import (
+from .._core._certified_fit import regression_factor
+from .._core._conic import (
     ProgramBuilder,
     check_solver,
     solve_conic,
     triangle_indices,
     triangle_to_matrix,
 )
-from .._lyapunov import lyapunov_data_program
+from .._core._lyapunov import lyapunov_data_program
 from .._mixture import (
     mixture_linear_velocity,
     mixture_weights,

@@ -7,7 +7,7 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils import check_random_state
 
 from .._base import DynamicalSystemMixin, rms_speed
-from .._folds import demonstration_groups, sampling_time
+from .._core._folds import demonstration_groups, sampling_time
 from ..utils._optional import import_optional
 from ..utils._sklearn import Interval, _fit_context
 from ._point_mass import make_point_mass_env

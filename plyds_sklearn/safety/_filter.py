@@ -8,7 +8,7 @@ from sklearn.exceptions import NotFittedError
 from sklearn.utils import check_array
 
 from .._base import unchecked_velocity
-from .._rollout import check_rollout_arguments, speed_limited
+from .._core._rollout import check_rollout_arguments, speed_limited
 from ..utils._sklearn import HasMethods, Interval, StrOptions, _fit_context, check_is_fitted
 from ._obstacles import Obstacle
 from ._qp import BarrierQP, escape_velocity, filter_velocities

@@ -16,7 +16,7 @@ import numpy as np
 import osqp
 from scipy import sparse
 
-from .._tube import perpendicular_directions
+from .._core._tube import perpendicular_directions
 
 __all__ = ["BarrierQP", "escape_velocity", "filter_velocities"]
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._base import unchecked_velocity
-from .._rollout import default_max_speed, speed_limited
+from .._core._rollout import default_max_speed, speed_limited
 from ..safety import SafetyFilter, Sphere
 from ._workspace import TaskSpaceMap
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import linalg, sparse
 
-from ._base import rms_speed
+from .._base import rms_speed
 from ._conic import ProgramBuilder, solve_conic, triangle_indices, triangle_to_matrix
 from ._lyapunov import (
     lyapunov_data_program,
@@ -35,7 +35,7 @@ from ._lyapunov import (
 )
 from ._polynomial import evaluate_monomials, monomial_exponents
 from ._smoothness import curvature_factor, smoothing_box
-from .exceptions import CertificateError
+from ..exceptions import CertificateError
 from ._sos import (
     HIGH_DEGREE_MARGIN,
     decrease_structure,

@@ -16,7 +16,7 @@ small dense matrix computed in closed form.
 
 import numpy as np
 
-from .metrics._trajectories import split_demonstrations
+from ..metrics._trajectories import split_demonstrations
 
 __all__ = ["curvature_gram", "curvature_factor", "default_smoothing", "smoothing_box"]
 
@@ -129,7 +129,7 @@ def curvature_factor(exponents, lower, upper):
     Examples
     --------
     >>> import numpy as np
-    >>> from plyds_sklearn._polynomial import monomial_exponents
+    >>> from plyds_sklearn._core._polynomial import monomial_exponents
     >>> E = monomial_exponents(2, 1, 3)
     >>> L = curvature_factor(E, -np.ones(2), np.ones(2))
     >>> L.shape, bool(np.allclose(L.T @ L, curvature_gram(E, -np.ones(2), np.ones(2))))

@@ -23,7 +23,7 @@ behind a start carries a rollout into it.
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .metrics._trajectories import split_demonstrations
+from ..metrics._trajectories import split_demonstrations
 
 __all__ = ["corrective_samples", "lead_in_samples", "perpendicular_directions"]
 

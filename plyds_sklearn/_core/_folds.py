@@ -10,7 +10,7 @@ out: the field must bridge it from its neighbours.
 import numpy as np
 from sklearn.model_selection import GroupKFold, check_cv
 
-from .metrics._trajectories import split_demonstrations
+from ..metrics._trajectories import split_demonstrations
 
 __all__ = ["demonstration_groups", "demonstration_folds", "sampling_time"]
 

@@ -1,0 +1,9 @@
+"""The numeric core: pure functions (and plain data classes) under the estimators.
+
+Polynomial bases (``_polynomial``), conic programs (``_conic``), the
+sum-of-squares decrease condition and its verification (``_sos``), the
+Lyapunov steps (``_lyapunov``), the certified fit (``_certified_fit``), its
+priors (``_smoothness``, ``_tube``), cross-validation folds (``_folds``) and
+integration (``_rollout``). Nothing here knows about estimators; the
+estimators of the package root and of its subpackages call these functions.
+"""
