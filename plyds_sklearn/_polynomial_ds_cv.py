@@ -10,7 +10,7 @@ from sklearn.base import clone
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import check_scoring
 
-from ._core._certified_fit import data_lyapunov_starts, fit_certified_field, warm_lyapunov_start
+from ._core._certified_fit import data_lyapunov_starts, fit_certified_field
 from ._core._conic import check_solver
 from ._core._folds import demonstration_folds, demonstration_groups, sampling_time
 from ._core._polynomial import evaluate_monomials, monomial_exponents
@@ -61,7 +61,7 @@ def _fold_scores(base, candidates, X, y, sample_weight, train, test, scorer):
     sw = None if sample_weight is None else sample_weight[train]
     X_train, y_train, X_test, y_test = X[train], y[train], X[test], y[test]
     scores, times, certified = [], [], []
-    shared, path_starts = {}, {}
+    shared = {}
     for params in candidates:
         model = clone(base).set_params(**params)
         start = perf_counter()
@@ -71,20 +71,16 @@ def _fold_scores(base, candidates, X, y, sample_weight, train, test, scorer):
             same = [c for c in candidates if c["tube_width"] == width]
             shared[width] = _FoldData(model, demos, same)
         data = shared[width]
-        path = (params["alpha"], params["beta"], width)
-        starts = path_starts.get(path, data.starts.get(params["beta"]))
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
                 result = fit_certified_field(
                     data.Z, data.Zdot, sample_weight=data.weights, features=data.features,
-                    lyapunov_starts=starts,
+                    lyapunov_starts=data.starts.get(params["beta"]),
                     **model._core_options(params["alpha"], params["beta"],
                                           params["smoothing"]),
                 )
                 model._store_fit(result, params["smoothing"], demos)
-            if base.lyapunov == "learned" and result.certificate.verified:
-                path_starts[path] = warm_lyapunov_start(result)
             score = float(scorer(model, X_test, y_test))
             certified.append(bool(result.certificate.verified))
         except CertificateError:
@@ -180,12 +176,12 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     width: the training data with its corrective samples, the monomial
     features of the highest degree (lower degrees are its first columns) and
     the data V-steps of each ``beta``, which depend on neither the degree of
-    ``f`` nor the smoothing. Along the smoothing grid, from the strongest
-    prior to the weakest, each fold's fit starts from the Lyapunov function
-    certified at the previous value (a warm start, as
-    :class:`~sklearn.linear_model.LassoCV` follows its regularisation path)
-    instead of the two data V-steps; refinement then proceeds as in any fit.
-    The refit on all the data is a full fit.
+    ``f`` nor the smoothing. Every candidate starts from those two data
+    V-steps: a warm start along the smoothing grid (from the V certified at
+    the previous value) cut the search's time by a third but chose worse
+    (paper protocol: rollout DTW ratio to LPV-DS 0.769 instead of 0.729),
+    because candidates started from different V are not compared on equal
+    terms.
 
     Examples
     --------

@@ -6,7 +6,6 @@ from numpy.testing import assert_allclose
 from sklearn.model_selection import GroupKFold, LeaveOneGroupOut
 
 from plyds_sklearn import PolynomialDSRegressor, PolynomialDSRegressorCV
-from plyds_sklearn._core._certified_fit import fit_certified_field, warm_lyapunov_start
 from plyds_sklearn._core._folds import demonstration_folds, demonstration_groups
 from plyds_sklearn.metrics import paper_mse
 
@@ -33,18 +32,14 @@ def test_scores_every_candidate_on_held_out_demonstrations(sine):
                                                  results["param_smoothing"][best])
     assert model.best_score_ == pytest.approx(results["mean_test_score"][best])
 
-    # the head of a smoothing path (its strongest value) scores as a plain fit
-    # on the fold's training demonstrations; later values start warm from it
+    # one fold's score is that of a plain fit on the fold's training demonstrations
     fold_train, fold_test = demonstration_folds(X[train], y[train], groups[train],
                                                 GroupKFold(5))[0]
     params = results["params"][best]
-    head = int(np.flatnonzero((results["param_alpha"] == params["alpha"])
-                              & (results["param_smoothing"] == 1e-4))[0])
-    plain = PolynomialDSRegressor(**results["params"][head]).fit(X[train][fold_train],
-                                                                 y[train][fold_train])
+    plain = PolynomialDSRegressor(**params).fit(X[train][fold_train], y[train][fold_train])
     expected = -paper_mse(y[train][fold_test], plain.predict(X[train][fold_test]))
     speed2 = np.mean(np.sum(y**2, axis=1))
-    assert results["split0_test_score"][head] == pytest.approx(expected, abs=1e-5 * speed2)
+    assert results["split0_test_score"][best] == pytest.approx(expected, abs=1e-5 * speed2)
 
     # the refit is a certified PolynomialDSRegressor fit with the chosen values
     refit = PolynomialDSRegressor(**params).fit(X[train], y[train])
@@ -53,19 +48,6 @@ def test_scores_every_candidate_on_held_out_demonstrations(sine):
                     atol=1e-4 * np.sqrt(speed2))
     paths = model.rollout(X[~train][:1], dt=0.01, n_steps=2000)
     assert np.linalg.norm(paths[0, -1]) < 0.5
-
-
-def test_a_warm_start_along_the_smoothing_path_saves_solves(sine):
-    X, y, _ = sine
-    Z, Zdot = (X - X[-1]) / np.abs(X).max(), y / np.abs(X).max()
-    strong = fit_certified_field(Z, Zdot, alpha=3, beta=2, smoothing=1e-4)
-    full = fit_certified_field(Z, Zdot, alpha=3, beta=2, smoothing=1e-6)
-    warm = fit_certified_field(Z, Zdot, alpha=3, beta=2, smoothing=1e-6,
-                               lyapunov_starts=warm_lyapunov_start(strong))
-    assert warm.certificate.verified and warm.lyapunov_path.startswith("warm")
-    assert len(warm.history) < len(full.history)
-    # a local optimum of the alternation as good as the two data starts' (0.1% here)
-    assert warm.training_loss <= 1.01 * full.training_loss
 
 
 def test_demonstrations_found_without_groups(sine):

@@ -49,7 +49,6 @@ __all__ = [
     "field_program",
     "fit_certified_field",
     "regression_factor",
-    "warm_lyapunov_start",
 ]
 
 # beyond this condition number of the scaled factor, do not invert it
@@ -369,27 +368,6 @@ def data_lyapunov_starts(Z, Zdot, weights, *, beta, eps, solver="CLARABEL",
         if Q_data is not None:
             starts.append((_lift_gram(Q_data, basis, eps), f"data (beta={degree})"))
     return starts, history
-
-
-def warm_lyapunov_start(result):
-    """The certified ``V`` of a fit as the only start of a neighbouring fit.
-
-    A fit with nearby hyperparameters on the same data (the next value of
-    a smoothing path) usually admits a certified field for the same ``V``,
-    so one f-step from it replaces the two data starts of
-    :func:`data_lyapunov_starts` (``lyapunov_starts`` of
-    :func:`fit_certified_field`).
-
-    Parameters
-    ----------
-    result : CertifiedField
-
-    Returns
-    -------
-    starts : list of (ndarray, str)
-    """
-    path = result.lyapunov_path.split("+")[0]
-    return [(result.lyapunov_gram, f"warm ({path})")]
 
 
 def fit_certified_field(
