@@ -28,13 +28,13 @@ import numpy as np
 __all__ = ["flow_velocity", "flow_with_jacobian", "init_flow_parameters", "latent_distance",
            "latent_origin", "speed_network"]
 
-# the velocity scalar is exp(network) + this, as in the original work
+# the velocity scalar is exp(network) + min_speed; the original work adds this
 SPEED_FLOOR = 1e-12
 _LEAKY_SLOPE = 0.01
 
 
 def init_flow_parameters(n_dims, *, n_layers, n_features, length_scale, speed_hidden,
-                         random_state):
+                         random_state, min_speed=SPEED_FLOOR):
     """Random features and initial weights (the identity map, a unit speed scale).
 
     Parameters
@@ -50,6 +50,9 @@ def init_flow_parameters(n_dims, *, n_layers, n_features, length_scale, speed_hi
     speed_hidden : tuple of int
         Hidden layer widths of the speed network (leaky ReLU).
     random_state : numpy.random.Generator
+    min_speed : float, default=SPEED_FLOOR
+        Lower bound of the speed scalar (fixed, not learned): the scalar is
+        ``exp(mlp(z)) + min_speed``, at least :data:`SPEED_FLOOR`.
 
     Returns
     -------
@@ -58,7 +61,8 @@ def init_flow_parameters(n_dims, *, n_layers, n_features, length_scale, speed_hi
         (n_layers, n_features, n_dims), ``phase_scale`` / ``phase_shift``
         (n_layers, n_features), the learned ``weight_scale`` / ``weight_shift``
         (n_layers, n_dims, n_features), zero so that the flow starts as the
-        identity, and the speed network's ``speed_w{k}`` / ``speed_b{k}``.
+        identity, the speed network's ``speed_w{k}`` / ``speed_b{k}`` and the
+        fixed ``min_speed`` (a 0-d array).
     """
     rng = random_state
     mask = np.array([(np.arange(n_dims) + k) % 2 for k in range(n_layers)], dtype=float)
@@ -71,6 +75,7 @@ def init_flow_parameters(n_dims, *, n_layers, n_features, length_scale, speed_hi
         "phase_shift": rng.uniform(0, 2 * np.pi, size=shape[:2]),
         "weight_scale": np.zeros((n_layers, n_dims, n_features)),
         "weight_shift": np.zeros((n_layers, n_dims, n_features)),
+        "min_speed": np.array(max(float(min_speed), SPEED_FLOOR)),
     }
     # PyTorch's default initialisation of a linear layer, U(-1, 1) / sqrt(fan_in)
     widths = [n_dims, *speed_hidden, 1]
@@ -119,14 +124,20 @@ def flow_with_jacobian(xp, params, Z):
 
 
 def speed_network(xp, params, Z):
-    """The positive speed scalar ``exp(mlp(Z)) + floor`` at each row."""
+    """The positive speed scalar ``exp(mlp(Z)) + min_speed`` at each row.
+
+    The network is piecewise linear, so far from the data ``exp(mlp)`` goes
+    to zero in some directions; ``min_speed`` keeps the convergence rate
+    ``dV/dt <= -2 min_speed V`` of the latent distance everywhere.
+    """
     h = Z
     n_layers = sum(1 for key in params if key.startswith("speed_w"))
     for k in range(n_layers):
         h = h @ params[f"speed_w{k}"] + params[f"speed_b{k}"]
         if k < n_layers - 1:
             h = xp.where(h > 0, h, _LEAKY_SLOPE * h)
-    return xp.exp(h[:, 0]) + SPEED_FLOOR
+    floor = params["min_speed"] if "min_speed" in params else SPEED_FLOOR
+    return xp.exp(h[:, 0]) + floor
 
 
 def latent_origin(xp, params, n_dims, dtype):

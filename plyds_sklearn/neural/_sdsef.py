@@ -56,6 +56,17 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         ``(x - attractor) / scale_`` (the original's 0.45).
     speed_hidden : tuple of int, default=(100, 100)
         Hidden layers of the speed network (leaky ReLU, as the original's).
+    min_speed : float, default=0.2
+        Lower bound of ``s``, in the units the network predicts (the RMS
+        demonstrated speed per unit of normalised distance): ``s =
+        exp(mlp(x)) + min_speed``. The speed network is piecewise linear, so
+        far from the data ``exp(mlp)`` vanishes in some directions and
+        rollouts from there crawl (with the original's floor of ``1e-12``,
+        15% of starts in a box 3x the LASA data reached the target within
+        the stability test's horizon); the bound makes the latent distance
+        decrease at least like ``exp(-2 min_speed t)`` everywhere. It also
+        keeps the fitted speed above it at the demonstrations' starts, where
+        they are at rest. ``1e-12`` is the original work's model.
     learning_rate : float, default=1e-3
         Adam's step size. The original's 1e-4 needs many thousand full-batch
         epochs; 1e-3 reaches the same training loss in about a tenth of
@@ -131,6 +142,7 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         "n_features": [Interval(Integral, 1, None, closed="left")],
         "length_scale": [Interval(Real, 0, None, closed="neither")],
         "speed_hidden": [tuple, list],
+        "min_speed": [Interval(Real, 0, None, closed="left")],
         "learning_rate": [Interval(Real, 0, None, closed="neither")],
         "max_iter": [Interval(Integral, 1, None, closed="left")],
         "l2": [Interval(Real, 0, None, closed="left")],
@@ -143,7 +155,8 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     }
 
     def __init__(self, n_layers=10, n_features=200, *, length_scale=0.45,
-                 speed_hidden=(100, 100), learning_rate=1e-3, max_iter=1000, l2=1e-10,
+                 speed_hidden=(100, 100), min_speed=0.2, learning_rate=1e-3,
+                 max_iter=1000, l2=1e-10,
                  clip_value=0.1, n_iter_no_change=250, tol=1e-4, max_samples=1000,
                  attractor=None,
                  random_state=None):
@@ -151,6 +164,7 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         self.n_features = n_features
         self.length_scale = length_scale
         self.speed_hidden = speed_hidden
+        self.min_speed = min_speed
         self.learning_rate = learning_rate
         self.max_iter = max_iter
         self.l2 = l2
@@ -195,6 +209,7 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             Z.shape[1], n_layers=self.n_layers, n_features=self.n_features,
             length_scale=self.length_scale, speed_hidden=tuple(self.speed_hidden),
             random_state=np.random.default_rng(rng.randint(2**32)),
+            min_speed=self.min_speed,
         )
         self.velocity_scale_ = rms_speed(Zdot, weights)
         keep = evenly_spaced(len(Z), self.max_samples)

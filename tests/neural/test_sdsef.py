@@ -87,3 +87,18 @@ def test_max_samples_thins_the_training_set(sine):
     _, X, y = sine
     model = _small(max_samples=50, max_iter=5).fit(X, y)
     assert model.n_iter_ == 5 and np.all(np.isfinite(model.predict(X)))
+
+
+def test_min_speed_bounds_the_speed_scalar_everywhere():
+    # a piecewise-linear network sends exp(mlp) to zero far away in some
+    # direction; the bound keeps the latent distance decreasing at >= 2 * min_speed
+    from plyds_sklearn.neural._flow import init_flow_parameters, speed_network
+
+    params = init_flow_parameters(2, n_layers=2, n_features=8, length_scale=0.5,
+                                  speed_hidden=(4,), random_state=np.random.default_rng(0),
+                                  min_speed=0.3)
+    far = 1e3 * np.random.default_rng(1).normal(size=(200, 2))
+    speed = speed_network(np, params, far)
+    assert np.all(speed >= 0.3) and np.min(speed) < 0.3 + 1e-6  # the network vanishes there
+    original = {**params, "min_speed": np.array(1e-12)}
+    assert np.min(speed_network(np, original, far)) < 1e-6
