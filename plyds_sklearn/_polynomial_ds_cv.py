@@ -176,12 +176,8 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     width: the training data with its corrective samples, the monomial
     features of the highest degree (lower degrees are its first columns) and
     the data V-steps of each ``beta``, which depend on neither the degree of
-    ``f`` nor the smoothing. Every candidate starts from those two data
-    V-steps: a warm start along the smoothing grid (from the V certified at
-    the previous value) cut the search's time by a third but chose worse
-    (paper protocol: rollout DTW ratio to LPV-DS 0.769 instead of 0.729),
-    because candidates started from different V are not compared on equal
-    terms.
+    ``f`` nor the smoothing. Every candidate starts from those same two
+    V-steps, so the candidates are compared on equal terms.
 
     Examples
     --------

@@ -67,9 +67,9 @@ def _triangle_scaling(size):
 # Clarabel's stopping tolerances (relative gap, absolute gap, feasibility) on
 # the direct path, unless solver_options set them. Clarabel's own default is
 # 1e-8; every solution is verified independently with margins well above
-# 1e-7 (HIGH_DEGREE_MARGIN), and the last decade of accuracy costs about one
-# iteration in seven (benchmarks/bench_speed.py). Tests derive their
-# tolerances from this value.
+# 1e-7 (HIGH_DEGREE_MARGIN), and the last decade of accuracy cost 14% of the
+# iterations on 14 LASA motions (benchmarks/README.md, "Speed"). Tests derive
+# their tolerances from this value.
 SOLVER_TOLERANCE = 1e-7
 _TOLERANCE_SETTINGS = ("tol_gap_rel", "tol_gap_abs", "tol_feas")
 

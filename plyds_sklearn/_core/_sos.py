@@ -51,7 +51,7 @@ __all__ = [
 # and G's entries reach 1e3..1e4 on LASA at alpha=5: at 1e-4 (eps * 1e-4 =
 # 1e-6) the solver's G sat on that floor and one f-step in three failed
 # verification and was solved again; at 1e-2 almost none do, and the
-# training loss moved by less than 0.1% (benchmarks/results/speed.txt).
+# training loss moved by 0.05% (benchmarks/README.md, "Speed").
 HIGH_DEGREE_MARGIN = 1e-2
 # alpha="auto" / beta="auto": the first of these pairs whose decrease Gram
 # matrix has at most _MAX_AUTO_GRAM rows
