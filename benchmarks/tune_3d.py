@@ -37,6 +37,15 @@ CONFIGS = {
                {"alpha": 4, "beta": 1, "smoothing": 1e-5},
                {"alpha": 4, "beta": 1, "smoothing": 1e-6},
                {"alpha": 4, "beta": 1, "lead_in": 0.0}],
+    # the acceleration from rest left out (results/tune_trim_start.md)
+    "trim_start": [{"trim_start": t} for t in (0.0, 0.02, 0.05, 0.1, 0.2)],
+    "trim_priors": [{"trim_start": 0.05, "lead_in": 0.2},
+                    {"trim_start": 0.05, "tube_width": 0.08, "tube_gain": 4},
+                    {"trim_start": 0.05, "smoothing": 1e-6},
+                    {"trim_start": 0.05, "alpha": 3, "beta": 2}],
+    "trim_lead_in": [{"trim_start": 0.05, "lead_in": 0.2, "smoothing": 1e-6},
+                     {"trim_start": 0.1, "lead_in": 0.2},
+                     {"trim_start": 0.05, "lead_in": 0.3}],
     "default": [{}],
 }
 

@@ -55,6 +55,8 @@ CONFIGS = {
     # the start regions: the first stretch of each demonstration reflected behind
     # it (results/tune_lead_in.md: this family at the full weight, and the weights)
     "lead_in": [{"lead_in": 0.05}, {"lead_in": 0.1}, {"lead_in": 0.2}],
+    # the acceleration from rest left out (results/tune_trim_start.md)
+    "trim_start": [{"trim_start": t} for t in (0.0, 0.02, 0.05, 0.1)],
     "default": [{}],
 }
 

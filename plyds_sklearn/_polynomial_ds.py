@@ -15,7 +15,12 @@ from ._core._lyapunov import lyapunov_gradients, lyapunov_values
 from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
 from ._core._smoothness import default_smoothing
 from ._core._sos import default_degrees, unverified_certificate
-from ._core._tube import corrective_samples, lead_in_samples
+from ._core._tube import (
+    corrective_samples,
+    default_lead_in,
+    lead_in_samples,
+    start_transient_mask,
+)
 from .exceptions import CertificateError
 from .utils._sklearn import Interval, StrOptions, _fit_context, check_is_fitted
 
@@ -129,7 +134,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         field (normalised coordinates and velocities, as the loss), exactly
         (see Notes). It keeps the field from bending freely between and
         beyond the demonstrations. ``"auto"`` is ``3e-5`` divided by the
-        number of demonstrations found in ``X`` (at most 10; see
+        number of demonstrations found in ``X`` (at most 30; see
         :func:`~plyds_sklearn._core._smoothness.default_smoothing`);
         :class:`PolynomialDSRegressorCV` chooses it by cross-validation.
     tube_width : float, default=0.05
@@ -142,9 +147,11 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         Rate of the pull of the corrective samples: a copy's velocity gains
         ``tube_gain * speed * displacement / extent`` back toward its
         sample.
-    lead_in : float, default=0.1
+    lead_in : float or "auto", default="auto"
         Lead-in samples: the first stretch of each demonstration (this
-        fraction of the data's largest extent, along its path) reflected
+        fraction of the data's largest extent, along its path; ``"auto"``:
+        0.1 in 2-D, 0.2 in 3-D and more,
+        :func:`~plyds_sklearn._core._tube.default_lead_in`) reflected
         through its start point, ``2 s - x`` with the velocity of ``x``: the
         motion continued backward in time, so that a rollout from a start
         a little behind the demonstrations' (further from the target) is led
@@ -153,6 +160,16 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         out where another demonstration passes within ``tube_width``, and
         get corrective samples of their own. The demonstrations are found
         in ``X`` as for ``smoothing="auto"``; ``0`` disables them.
+    trim_start : float, default=0.05
+        Each demonstration's first samples, until its speed first reaches
+        this fraction of its peak speed, are left out of the fit
+        (:func:`~plyds_sklearn._core._tube.start_transient_mask`).
+        Demonstrations start at rest; a first-order field that matched that
+        acceleration would be slow wherever they begin, and a rollout from a
+        start among theirs would crawl before it moves, behind the
+        demonstration in time. The demonstrations are found in ``X`` as for
+        ``smoothing="auto"`` (before the lead-in, which then reflects the
+        trimmed start); ``0`` keeps every sample.
     eps : float, default=1e-2
         Margin of the certificate: ``Q >= eps I`` and ``-Vdot >= eps |z|^2``
         (see Notes), far above the solver's tolerance (1e-8). It is relative to the
@@ -310,7 +327,8 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         "smoothing": [Interval(Real, 0, None, closed="left"), StrOptions({"auto"})],
         "tube_width": [Interval(Real, 0, 0.5, closed="left")],
         "tube_gain": [Interval(Real, 0, None, closed="left")],
-        "lead_in": [Interval(Real, 0, 0.5, closed="both")],
+        "lead_in": [Interval(Real, 0, 0.5, closed="both"), StrOptions({"auto"})],
+        "trim_start": [Interval(Real, 0, 1, closed="left")],
         "eps": [Interval(Real, 0, None, closed="neither")],
         "max_iter": [Interval(Integral, 0, None, closed="left")],
         "tol": [Interval(Real, 0, None, closed="left")],
@@ -331,7 +349,8 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         smoothing="auto",
         tube_width=0.05,
         tube_gain=6.0,
-        lead_in=0.1,
+        lead_in="auto",
+        trim_start=0.05,
         eps=1e-2,
         max_iter=5,
         tol=1e-2,
@@ -349,6 +368,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         self.tube_width = tube_width
         self.tube_gain = tube_gain
         self.lead_in = lead_in
+        self.trim_start = trim_start
         self.eps = eps
         self.max_iter = max_iter
         self.tol = tol
@@ -395,14 +415,20 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         return self._store_fit(result, smoothing, demos)
 
     def _training_data(self, Z, Zdot, weights, tube_width=None):
-        """The demonstrations with their lead-in and corrective samples (per-axis
-        coordinates)."""
+        """The demonstrations, start-trimmed, with their lead-in and corrective
+        samples (per-axis coordinates)."""
+        keep = start_transient_mask(Z, Zdot, fraction=self.trim_start)
+        if not np.all(keep):  # the kept samples keep the data term's total weight
+            Z, Zdot, weights = Z[keep], Zdot[keep], weights[keep] * (
+                weights.sum() / weights[keep].sum())
         ratio = self._axis_ratio()
         width = self.tube_width if tube_width is None else tube_width
         # both priors act in the user's geometry (isotropic coordinates)
         X, V = Z * ratio, Zdot * ratio
         # where another demonstration passes within the tube, it speaks for itself
-        X_lead, V_lead, w_lead = lead_in_samples(X, V, weights, length=self.lead_in,
+        length = (default_lead_in(Z.shape[1]) if self.lead_in == "auto"
+                  else self.lead_in)
+        X_lead, V_lead, w_lead = lead_in_samples(X, V, weights, length=length,
                                                  clearance=width)
         X, V = np.vstack([X, X_lead]), np.vstack([V, V_lead])
         w = np.concatenate([weights, w_lead])

@@ -136,7 +136,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         is cut into to serve as folds.
     n_jobs : int, default=None
         Folds fitted in parallel by joblib (``None``: one, ``-1``: all cores).
-    lyapunov, attractor, lambda1, lambda2, tube_gain, lead_in, eps, max_iter, tol, solver, solver_options, on_uncertified
+    lyapunov, attractor, lambda1, lambda2, tube_gain, lead_in, trim_start, eps, max_iter, tol, solver, solver_options, on_uncertified
         As in :class:`PolynomialDSRegressor`, for every fit.
 
     Attributes
@@ -221,7 +221,8 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         lambda1=0.0,
         lambda2=0.0,
         tube_gain=6.0,
-        lead_in=0.1,
+        lead_in="auto",
+        trim_start=0.05,
         eps=1e-2,
         max_iter=5,
         tol=1e-2,
@@ -243,6 +244,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.lambda2 = lambda2
         self.tube_gain = tube_gain
         self.lead_in = lead_in
+        self.trim_start = trim_start
         self.eps = eps
         self.max_iter = max_iter
         self.tol = tol

@@ -6,7 +6,7 @@ import pytest
 from plyds_sklearn.datasets import load_lasa
 
 # the curvature, tube and lead-in priors off: the fit is then the paper's regression
-NO_PRIORS = {"smoothing": 0.0, "tube_width": 0.0, "lead_in": 0.0}
+NO_PRIORS = {"smoothing": 0.0, "tube_width": 0.0, "lead_in": 0.0, "trim_start": 0.0}
 
 
 @pytest.fixture(scope="session")

@@ -82,6 +82,7 @@ BAD_PARAMS = [
     ("eps too large", ("PLYDS",), {"eps": 0.9}, ValueError, "eps"),
     ("negative tube", ("PLYDS",), {"tube_width": -0.1}, ValueError, "tube_width"),
     ("lead-in too long", ("PLYDS",), {"lead_in": 0.8}, ValueError, "lead_in"),
+    ("trim of the whole start", ("PLYDS",), {"trim_start": 1.0}, ValueError, "trim_start"),
 ]
 
 

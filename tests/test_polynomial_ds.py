@@ -392,7 +392,8 @@ def test_lead_in_leads_rollouts_from_behind_the_starts_into_the_motion(lasa):
     # demonstrations start at rest, so behind their starts the data say
     # nothing; the reflected lead-in stretch makes the field carry a rollout
     # from there into the motion (without it, two of these four leave the
-    # S the wrong way round)
+    # S the wrong way round; the start trim is off, as it alone also mends
+    # these four)
     motion = lasa("Sshape")
     train = motion.groups < 4
     X, y = motion.data[train][::4], motion.target[train][::4]
@@ -403,10 +404,42 @@ def test_lead_in_leads_rollouts_from_behind_the_starts_into_the_motion(lasa):
         starts.append(demo[0] + 0.05 * extent * back / np.linalg.norm(back))
     errors = {}
     for lead_in in (0.0, 0.1):
-        model = PolynomialDSRegressor(lead_in=lead_in).fit(X, y)
+        model = PolynomialDSRegressor(lead_in=lead_in, trim_start=0.0).fit(X, y)
         assert model.certificate_.verified
         paths = model.rollout(np.array(starts), dt=motion.dt, n_steps=2000)
         errors[lead_in] = np.array([dtw_distance(p, d) / 200 / path_length(d)
                                     for p, d in zip(paths, demos)])
     assert errors[0.1].max() < 0.03
     assert errors[0.1].max() < 0.5 * errors[0.0].max()
+
+
+def test_trim_start_fits_the_demonstrations_without_their_acceleration_from_rest(lasa):
+    # trim_start is the fit of the demonstrations from the sample where each
+    # first reaches the threshold of its peak speed
+    motion = lasa("Angle")
+    demos = [(d.pos[::5], d.vel[::5]) for d in motion.demos[:3]]
+    first = []
+    for pos, vel in demos:
+        speeds = np.linalg.norm(vel, axis=1)
+        first.append(np.flatnonzero(speeds >= 0.3 * speeds.max())[0])
+    # a last demonstration that moves from its first sample (nothing of it is
+    # trimmed) and reaches furthest on both axes, so that both fits have the
+    # same normalisation
+    pos, vel = demos[0]
+    demos.append((2.0 * pos[first[0]:], 2.0 * vel[first[0]:]))
+    first.append(0)
+    X, y = np.vstack([p for p, _ in demos]), np.vstack([v for _, v in demos])
+    keep = np.concatenate([np.arange(len(p)) >= k for (p, _), k in zip(demos, first)])
+    assert 0 < np.sum(~keep) < 0.5 * len(X)
+    trimmed = PolynomialDSRegressor(alpha=3, trim_start=0.3).fit(X, y)
+    reference = PolynomialDSRegressor(alpha=3, trim_start=0.0).fit(X[keep], y[keep])
+    assert trimmed.certificate_.verified and reference.certificate_.verified
+    assert_allclose(trimmed.axis_scale_, reference.axis_scale_)
+    tol = 10 * np.sqrt(SOLVER_TOLERANCE)  # as for the change of units
+    assert _rms(trimmed.predict(X) - reference.predict(X)) < tol * _rms(y)
+    # and the trim changes the fit: at the trimmed starts the field no longer
+    # rests (measured: 25-35% faster)
+    untrimmed = PolynomialDSRegressor(alpha=3, trim_start=0.0).fit(X, y)
+    starts = X[np.cumsum([0] + [len(p) for p, _ in demos[:-2]])]
+    assert np.all(np.linalg.norm(trimmed.predict(starts), axis=1)
+                  > np.linalg.norm(untrimmed.predict(starts), axis=1))

@@ -1,11 +1,16 @@
-"""The tube and lead-in priors: samples that shape the field beside and behind the data."""
+"""The tube, lead-in and start-trim priors: samples that shape the field beside and behind the data."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from scipy.spatial.distance import cdist
 
-from plyds_sklearn._core._tube import corrective_samples, lead_in_samples, perpendicular_directions
+from plyds_sklearn._core._tube import (
+    corrective_samples,
+    lead_in_samples,
+    perpendicular_directions,
+    start_transient_mask,
+)
 
 
 def _two_demos():
@@ -97,3 +102,24 @@ def test_lead_in_leaves_out_what_another_demonstration_covers():
     kept = np.concatenate([gap_to_second, gap_to_first]) > 0.05 * extent
     assert 0 < kept.sum() < len(every)
     assert_allclose(clear, every[kept])
+
+
+def test_start_trim_cuts_each_demonstration_until_it_reaches_its_speed_threshold():
+    X, V, demos = _two_demos()
+    # the second demonstration twice as fast: each is cut against its own peak
+    V[200:] *= 2.0
+    keep = start_transient_mask(X, V, fraction=0.1)
+    for k in range(2):
+        block = slice(200 * k, 200 * (k + 1))
+        speeds = np.linalg.norm(V[block], axis=1)
+        first = np.flatnonzero(speeds >= 0.1 * speeds.max())[0]
+        assert first > 0
+        assert not keep[block][:first].any() and keep[block][first:].all()
+    # the deceleration into the target is kept: only the start is cut
+    assert keep[199] and keep[-1]
+
+
+def test_start_trim_off_or_at_rest_keeps_every_sample():
+    X, V, _ = _two_demos()
+    assert start_transient_mask(X, V, fraction=0.0).all()
+    assert start_transient_mask(X, np.zeros_like(V), fraction=0.5).all()

@@ -24,7 +24,7 @@ __all__ = ["curvature_gram", "curvature_factor", "default_smoothing", "smoothing
 _BOX_WIDENING = 0.1
 # smoothing="auto": this weight divided by the number of demonstrations (capped)
 _SMOOTHING_PER_DEMO = 3e-5
-_MAX_COUNTED_DEMOS = 10
+_MAX_COUNTED_DEMOS = 30
 
 
 def smoothing_box(Z, widening=_BOX_WIDENING):
@@ -146,13 +146,17 @@ def default_smoothing(Z):
 
     ``3e-5 / n_demos``, with ``n_demos`` the number of demonstrations found
     in ``Z`` (by the jump from one's end to the next one's start,
-    :func:`~plyds_sklearn.metrics.split_demonstrations`), at most 10. The
+    :func:`~plyds_sklearn.metrics.split_demonstrations`), at most 30. The
     loss is a mean over samples, and the samples of one demonstration are
     one observation of the field's shape: each further demonstration is
     another, so the prior's weight shrinks as they accumulate, as a
     Bayesian prior's does against a likelihood. The cap bounds the effect
     of data given out of time order (each jump would count as a
-    demonstration). The constant was measured on the 18 LASA motions outside
+    demonstration); it was 10 until a tuning set of 35 simulated-arm
+    demonstrations per task (``benchmarks/tune_3d.py``) measured ``1e-6``
+    (30 counted) ahead of ``3e-6`` (10 counted): rollout DTW ratio to LPV-DS
+    0.77 vs 0.82, velocity MSE ratio 0.82 vs 0.86 (with the start trim and
+    the 3-D lead-in). The constant was measured on the 18 LASA motions outside
     the paper protocol's eight, with demonstrations 1-4 only (training one,
     validating on the other three, and training three, validating on the
     fourth): held out, ``3e-5 / n_demos`` had a geometric-mean MSE ratio to

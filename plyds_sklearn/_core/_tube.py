@@ -18,6 +18,12 @@ demonstration reflected through its start point, ``2 s - x`` with the
 velocity of ``x``, is the smooth continuation of the motion backward in
 time (position, direction and speed continuous at ``s``), so the field
 behind a start carries a rollout into it.
+
+A first-order field cannot reproduce a start *from rest*: matching the
+demonstrations' acceleration there makes the field slow wherever they begin,
+and a rollout from a start among theirs crawls before it moves, falling
+behind the demonstration in time. :func:`start_transient_mask` finds that
+acceleration phase so that it can be left out of the fit.
 """
 
 import numpy as np
@@ -25,7 +31,34 @@ from scipy.spatial import cKDTree
 
 from ..metrics._trajectories import split_demonstrations
 
-__all__ = ["corrective_samples", "lead_in_samples", "perpendicular_directions"]
+__all__ = ["corrective_samples", "default_lead_in", "lead_in_samples",
+           "perpendicular_directions", "start_transient_mask"]
+
+# lead_in="auto": the length of the reflected stretch, by the number of
+# dimensions (measured: benchmarks/results/tune_trim_start.md)
+_AUTO_LEAD_IN = {2: 0.1}
+_AUTO_LEAD_IN_MANY_DIMS = 0.2
+
+
+def default_lead_in(n_dims):
+    """The length of the lead-in stretch for ``lead_in="auto"``.
+
+    ``0.1`` of the data's extent in 1-D and 2-D, ``0.2`` in 3-D and more.
+    Chosen on demonstrations that no benchmark tests on: the 18 LASA motions
+    outside the paper protocol's eight, demonstrations 1-4
+    (``benchmarks/tune_defaults.py``: a longer stretch led more validation
+    rollouts to end away from the target), and simulated-arm demonstrations
+    recorded with another seed than the manipulation benchmark's
+    (``benchmarks/tune_3d.py``: where many demonstrations start spread over a
+    region, the longer stretch lowered the time-aligned rollout MSE ratio
+    to LPV-DS from 1.08 to 0.96).
+
+    Examples
+    --------
+    >>> [default_lead_in(d) for d in (1, 2, 3, 7)]
+    [0.1, 0.1, 0.2, 0.2]
+    """
+    return _AUTO_LEAD_IN.get(max(n_dims, 2), _AUTO_LEAD_IN_MANY_DIMS)
 
 
 def perpendicular_directions(velocities):
@@ -201,3 +234,44 @@ def lead_in_samples(X, velocities, weights, *, length, weight=0.25, clearance=0.
             near, mirrored = near[free], mirrored[free]
         out.append((mirrored, velocities[near], weight * weights[near]))
     return tuple(np.concatenate(parts) for parts in zip(*out))
+
+
+def start_transient_mask(X, velocities, *, fraction):
+    """The samples left once each demonstration's acceleration from rest is cut.
+
+    For each demonstration (found in ``X`` by the jump from one's last
+    sample to the next one's first,
+    :func:`~plyds_sklearn.metrics.split_demonstrations`), the samples before
+    its speed first reaches ``fraction`` times its peak speed are dropped;
+    everything from there on is kept (the deceleration into the target is
+    the field's own behaviour and stays).
+
+    Parameters
+    ----------
+    X, velocities : ndarray of shape (n_samples, n_dims)
+        Positions and velocities, demonstrations concatenated in time order.
+    fraction : float
+        Speed threshold, relative to each demonstration's peak speed, in
+        ``[0, 1)``. ``0`` keeps every sample.
+
+    Returns
+    -------
+    keep : ndarray of bool of shape (n_samples,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.array([[4.0], [3.9], [3.5], [2.0], [0.5], [0.0]])
+    >>> V = np.array([[0.0], [-0.4], [-1.5], [-2.0], [-1.0], [0.0]])
+    >>> start_transient_mask(X, V, fraction=0.5).tolist()
+    [False, False, True, True, True, True]
+    """
+    X = np.asarray(X, dtype=float)
+    speeds = np.linalg.norm(np.asarray(velocities, dtype=float), axis=1)
+    keep = np.ones(len(X), dtype=bool)
+    if fraction <= 0:
+        return keep
+    for demo in split_demonstrations(X):
+        fast = speeds[demo] >= fraction * speeds[demo].max()
+        keep[demo[:np.argmax(fast)]] = False  # a demonstration at rest keeps all
+    return keep
