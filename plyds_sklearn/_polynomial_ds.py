@@ -296,7 +296,9 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     demonstrations follow them, and the lead-in prior (``lead_in``: each
     demonstration's first stretch reflected behind its start, at a quarter
     of the weight), which leads rollouts from starts behind the
-    demonstrations' into them. The defaults were chosen on LASA motions that
+    demonstrations' into them; and the start trim (``trim_start``) leaves out
+    the acceleration from rest, which a first-order field cannot imitate
+    (:func:`~plyds_sklearn._core._tube.start_transient_mask`). The defaults were chosen on LASA motions that
     the benchmarks do not test on (``benchmarks/tune_defaults.py``; 3-D:
     ``benchmarks/tune_3d.py``).
 
