@@ -172,7 +172,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         trimmed start); ``0`` keeps every sample.
     eps : float, default=1e-2
         Margin of the certificate: ``Q >= eps I`` and ``-Vdot >= eps |z|^2``
-        (see Notes), far above the solver's tolerance (1e-8). It is relative to the
+        (see Notes), far above the solver's tolerance (1e-7). It is relative to the
         RMS demonstrated speed, and bounds the guaranteed rate of convergence
         from below: with ``beta=1``, ``V`` decays at least like
         ``exp(-eps * rms_speed / scale_ * t)``. Larger values converge faster
@@ -298,9 +298,9 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     of the weight), which leads rollouts from starts behind the
     demonstrations' into them; and the start trim (``trim_start``) leaves out
     the acceleration from rest, which a first-order field cannot imitate
-    (:func:`~plyds_sklearn._core._tube.start_transient_mask`). The defaults were chosen on LASA motions that
-    the benchmarks do not test on (``benchmarks/tune_defaults.py``; 3-D:
-    ``benchmarks/tune_3d.py``).
+    (:func:`~plyds_sklearn._core._tube.start_transient_mask`). The defaults
+    were chosen on LASA motions that the benchmarks do not test on
+    (``benchmarks/tune_defaults.py``; 3-D: ``benchmarks/tune_3d.py``).
 
     References
     ----------

@@ -34,10 +34,10 @@ from ..metrics._trajectories import split_demonstrations
 __all__ = ["corrective_samples", "default_lead_in", "lead_in_samples",
            "perpendicular_directions", "start_transient_mask"]
 
-# lead_in="auto": the length of the reflected stretch, by the number of
-# dimensions (measured: benchmarks/results/tune_trim_start.md)
-_AUTO_LEAD_IN = {2: 0.1}
-_AUTO_LEAD_IN_MANY_DIMS = 0.2
+# lead_in="auto": the length of the reflected stretch up to 2-D and beyond
+# (measured: benchmarks/results/tune_lead_in.md, tune_trim_start.md)
+_AUTO_LEAD_IN_PLANAR = 0.1
+_AUTO_LEAD_IN_SPATIAL = 0.2
 
 
 def default_lead_in(n_dims):
@@ -58,7 +58,7 @@ def default_lead_in(n_dims):
     >>> [default_lead_in(d) for d in (1, 2, 3, 7)]
     [0.1, 0.1, 0.2, 0.2]
     """
-    return _AUTO_LEAD_IN.get(max(n_dims, 2), _AUTO_LEAD_IN_MANY_DIMS)
+    return _AUTO_LEAD_IN_PLANAR if n_dims <= 2 else _AUTO_LEAD_IN_SPATIAL
 
 
 def perpendicular_directions(velocities):
