@@ -8,7 +8,13 @@ from sklearn.utils import check_random_state
 
 from .._base import DynamicalSystemMixin, rms_speed
 from ..utils._sklearn import Interval, _fit_context, check_is_fitted
-from ._flow import flow_velocity, init_flow_parameters, latent_distance, latent_origin
+from ._flow import (
+    SPEED_FLOOR,
+    flow_velocity,
+    init_flow_parameters,
+    latent_distance,
+    latent_origin,
+)
 
 __all__ = ["SDSEFRegressor"]
 
@@ -174,6 +180,11 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         self.max_samples = max_samples
         self.attractor = attractor
         self.random_state = random_state
+
+    def __setstate__(self, state):
+        # models pickled before min_speed existed had only the original floor
+        state.setdefault("min_speed", SPEED_FLOOR)
+        super().__setstate__(state)
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y, sample_weight=None):

@@ -83,6 +83,18 @@ def test_pickled_model_predicts_without_torch(sine, fitted, monkeypatch):
     assert_allclose(restored.predict(X), fitted.predict(X))
 
 
+def test_model_pickled_before_min_speed_existed_loads_with_the_original_floor(sine, fitted):
+    # such a model has neither the attribute nor the parameter entry
+    from plyds_sklearn.neural._flow import SPEED_FLOOR
+
+    _, X, _ = sine
+    old = pickle.loads(pickle.dumps(fitted))
+    del old.min_speed, old.params_["min_speed"]
+    restored = pickle.loads(pickle.dumps(old))
+    assert restored.get_params()["min_speed"] == SPEED_FLOOR
+    assert np.all(np.isfinite(restored.predict(X)))
+
+
 def test_max_samples_thins_the_training_set(sine):
     _, X, y = sine
     model = _small(max_samples=50, max_iter=5).fit(X, y)
