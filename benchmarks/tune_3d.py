@@ -46,6 +46,8 @@ CONFIGS = {
     "trim_lead_in": [{"trim_start": 0.05, "lead_in": 0.2, "smoothing": 1e-6},
                      {"trim_start": 0.1, "lead_in": 0.2},
                      {"trim_start": 0.05, "lead_in": 0.3}],
+    # the tube on top of today's defaults (trim, 3-D lead-in, smoothing 1e-6)
+    "trim_tube": [{"tube_width": 0.03, "tube_gain": 10}, {"tube_width": 0.08, "tube_gain": 6}],
     "default": [{}],
 }
 
