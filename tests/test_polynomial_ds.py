@@ -438,7 +438,7 @@ def test_trim_start_fits_the_demonstrations_without_their_acceleration_from_rest
     tol = 10 * np.sqrt(SOLVER_TOLERANCE)  # as for the change of units
     assert _rms(trimmed.predict(X) - reference.predict(X)) < tol * _rms(y)
     # and the trim changes the fit: at the trimmed starts the field no longer
-    # rests (measured: 25-35% faster)
+    # rests (measured: 20-33% faster)
     untrimmed = PolynomialDSRegressor(alpha=3, trim_start=0.0).fit(X, y)
     starts = X[np.cumsum([0] + [len(p) for p, _ in demos[:-2]])]
     assert np.all(np.linalg.norm(trimmed.predict(starts), axis=1)
