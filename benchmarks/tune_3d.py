@@ -23,7 +23,7 @@ import numpy as np
 from joblib import Parallel, delayed
 from sklearn.model_selection import GroupShuffleSplit
 
-from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor
+from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor, PolynomialDSRegressorCV
 from plyds_sklearn.datasets import make_manipulation_demos, manipulation_task_names
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
@@ -48,8 +48,22 @@ CONFIGS = {
                      {"trim_start": 0.05, "lead_in": 0.3}],
     # the tube on top of today's defaults (trim, 3-D lead-in, smoothing 1e-6)
     "trim_tube": [{"tube_width": 0.03, "tube_gain": 10}, {"tube_width": 0.08, "tube_gain": 6}],
+    # the start trim chosen per task by the search, scored on time-aligned
+    # rollouts from the held-out training demonstrations' starts ("search": the
+    # keywords of PolynomialDSRegressorCV)
+    "search_trim": [{"search": {"scoring": "rollout_mse", "trim_starts": [0.02, 0.05, 0.1],
+                                "smoothings": [1e-6]}},
+                    {"search": {"scoring": "rollout_mse", "trim_starts": [0.02, 0.05, 0.1]}}],
     "default": [{}],
 }
+
+
+def _estimator(config):
+    if config is None:
+        return LPVDSRegressor(random_state=0)
+    if "search" in config:
+        return PolynomialDSRegressorCV(**config["search"])
+    return PolynomialDSRegressor(**config)
 
 
 def _split(task, split, configs):
@@ -61,9 +75,11 @@ def _split(task, split, configs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for config in [None, *configs]:
-            model = (LPVDSRegressor(random_state=0) if config is None
-                     else PolynomialDSRegressor(**config))
-            model.fit(data.data[train], data.target[train])
+            model = _estimator(config)
+            if "search" in (config or {}):
+                model.fit(data.data[train], data.target[train], groups=data.groups[train])
+            else:
+                model.fit(data.data[train], data.target[train])
             errors = reproduction_errors(model, held_out, dt=data.dt)
             rows.append({"config": "LPV-DS" if config is None else json.dumps(config),
                          "task": task, "split": split,

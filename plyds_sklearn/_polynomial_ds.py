@@ -416,10 +416,11 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         )
         return self._store_fit(result, smoothing, demos)
 
-    def _training_data(self, Z, Zdot, weights, tube_width=None):
+    def _training_data(self, Z, Zdot, weights, tube_width=None, trim_start=None):
         """The demonstrations, start-trimmed, with their lead-in and corrective
         samples (per-axis coordinates)."""
-        keep = start_transient_mask(Z, Zdot, fraction=self.trim_start)
+        trim = self.trim_start if trim_start is None else trim_start
+        keep = start_transient_mask(Z, Zdot, fraction=trim)
         if not np.all(keep):  # the kept samples keep the data term's total weight
             Z, Zdot, weights = Z[keep], Zdot[keep], weights[keep] * (
                 weights.sum() / weights[keep].sum())

@@ -23,18 +23,21 @@ from .utils._sklearn import Interval, StrOptions, _fit_context, validate_data
 __all__ = ["PolynomialDSRegressorCV"]
 
 
-GRID_KEYS = ("alpha", "beta", "tube_width", "smoothing")
+GRID_KEYS = ("alpha", "beta", "tube_width", "trim_start", "smoothing")
 
 
-def _candidates(alphas, betas, tube_widths, smoothings):
-    # ties go to the first: lower degrees, narrower tubes, stronger smoothing
-    return [{"alpha": int(a), "beta": int(b), "tube_width": float(w), "smoothing": float(s)}
+def _candidates(alphas, betas, tube_widths, trim_starts, smoothings):
+    # ties go to the first: lower degrees, narrower tubes, the shorter trim,
+    # stronger smoothing
+    return [{"alpha": int(a), "beta": int(b), "tube_width": float(w), "trim_start": float(t),
+             "smoothing": float(s)}
             for a in sorted(set(alphas)) for b in sorted(set(betas))
-            for w in sorted(set(tube_widths)) for s in sorted(set(smoothings), reverse=True)]
+            for w in sorted(set(tube_widths)) for t in sorted(set(trim_starts))
+            for s in sorted(set(smoothings), reverse=True)]
 
 
 class _FoldData:
-    """What every candidate of one fold with one tube width shares: the
+    """What every candidate of one fold with one tube width and start trim shares: the
     training data with its corrective samples, the monomial features of the
     highest degree (lower degrees are its first columns) and the data
     V-steps of each beta (they depend on neither the field's degree nor the
@@ -66,11 +69,11 @@ def _fold_scores(base, candidates, X, y, sample_weight, train, test, scorer):
         model = clone(base).set_params(**params)
         start = perf_counter()
         demos = model._normalise(X_train, y_train, sw)
-        width = params["tube_width"]
-        if width not in shared:
-            same = [c for c in candidates if c["tube_width"] == width]
-            shared[width] = _FoldData(model, demos, same)
-        data = shared[width]
+        key = (params["tube_width"], params["trim_start"])
+        if key not in shared:
+            same = [c for c in candidates if (c["tube_width"], c["trim_start"]) == key]
+            shared[key] = _FoldData(model, demos, same)
+        data = shared[key]
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
@@ -117,6 +120,11 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     tube_widths : array-like of float, default=(0.05,)
         Widths of the tube prior (corrective samples) to try; with a rollout
         ``scoring``, a grid such as ``(0.03, 0.08)`` adapts it to the motion.
+    trim_starts : array-like of float, default=(0.05,)
+        Start trims to try (``trim_start`` of :class:`PolynomialDSRegressor`,
+        each in ``[0, 1)``); with ``scoring="rollout_mse"``, a grid such as
+        ``(0.02, 0.05, 0.1)`` adapts to how long the demonstrations linger
+        at their starts.
     cv : int, cross-validation generator or iterable, default=3
         An int is the number of folds of a ``GroupKFold`` over the
         demonstrations (at most one per demonstration); a splitter is called
@@ -131,23 +139,28 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         the time step estimated from the data
         (:func:`~plyds_sklearn._core._folds.sampling_time`); segments of a single
         demonstration are rolled out for their own duration.
+        ``"rollout_mse"`` scores the same rollouts by minus their
+        time-aligned MSE against the held-out demonstrations
+        (:func:`~plyds_sklearn.metrics.rollout_mse`, the paper's Table 1
+        metric): the timing of the motion counts, not only its path.
     n_blocks : int, default=5
         With a single demonstration, the number of contiguous segments it
         is cut into to serve as folds.
     n_jobs : int, default=None
         Folds fitted in parallel by joblib (``None``: one, ``-1``: all cores).
-    lyapunov, attractor, lambda1, lambda2, tube_gain, lead_in, trim_start, eps, max_iter, tol, solver, solver_options, on_uncertified
+    lyapunov, attractor, lambda1, lambda2, tube_gain, lead_in, eps, max_iter, tol, solver, solver_options, on_uncertified
         As in :class:`PolynomialDSRegressor`, for every fit.
 
     Attributes
     ----------
-    alpha_, beta_, tube_width_, smoothing_ : int, int, float, float
+    alpha_, beta_, tube_width_, trim_start_, smoothing_ : int, int, float, float, float
         The chosen hyperparameters (of the refit on all data).
     best_score_ : float
         Mean held-out score of the chosen combination.
     cv_results_ : dict of ndarray
         As :class:`~sklearn.model_selection.GridSearchCV`'s: ``params``,
-        ``param_alpha``, ``param_beta``, ``param_tube_width``, ``param_smoothing``,
+        ``param_alpha``, ``param_beta``, ``param_tube_width``,
+        ``param_trim_start``, ``param_smoothing``,
         ``split{k}_test_score``, ``mean_test_score``, ``std_test_score``,
         ``rank_test_score``, ``mean_fit_time`` and ``certified_fraction``
         (folds whose fit verified). A fit that could not be certified scores
@@ -199,6 +212,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         "smoothings": ["array-like"],
         "betas": ["array-like", StrOptions({"auto"})],
         "tube_widths": ["array-like"],
+        "trim_starts": ["array-like"],
         "cv": ["cv_object"],
         "scoring": [str, callable, None],
         "n_blocks": [Interval(Integral, 2, None, closed="left")],
@@ -211,6 +225,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         smoothings=(1e-6, 1e-5, 1e-4),
         betas="auto",
         tube_widths=(0.05,),
+        trim_starts=(0.05,),
         *,
         cv=3,
         scoring=None,
@@ -222,7 +237,6 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         lambda2=0.0,
         tube_gain=6.0,
         lead_in="auto",
-        trim_start=0.05,
         eps=1e-2,
         max_iter=5,
         tol=1e-2,
@@ -234,6 +248,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.smoothings = smoothings
         self.betas = betas
         self.tube_widths = tube_widths
+        self.trim_starts = trim_starts
         self.cv = cv
         self.scoring = scoring
         self.n_blocks = n_blocks
@@ -244,7 +259,6 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.lambda2 = lambda2
         self.tube_gain = tube_gain
         self.lead_in = lead_in
-        self.trim_start = trim_start
         self.eps = eps
         self.max_iter = max_iter
         self.tol = tol
@@ -255,32 +269,37 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     def _grid(self, n_dims):
         auto_alpha, auto_beta = default_degrees(n_dims)
 
-        def values(name, kind, low, auto=None):
+        def values(name, kind, low, auto=None, below=np.inf):
             given = getattr(self, name)
             if isinstance(given, str) and given == "auto" and auto is not None:
                 return auto
             array = np.asarray(given).ravel()
-            ok = array.size and all(isinstance(v, kind) and v >= low for v in array.tolist())
+            ok = array.size and all(isinstance(v, kind) and low <= v < below
+                                    for v in array.tolist())
             if not ok:
                 kind_name = "real" if kind is Real else kind.__name__
+                bound = f" and < {below}" if np.isfinite(below) else ""
                 raise ValueError(
                     f"{name} must be a non-empty list of {kind_name} values >= {low}"
-                    f"{' or auto' if auto is not None else ''}; got {given!r}."
+                    f"{bound}{' or auto' if auto is not None else ''}; got {given!r}."
                 )
             return array.tolist()
 
         alphas = values("alphas", Integral, 1, [auto_alpha])
         return _candidates(alphas, values("betas", Integral, 1, [auto_beta]),
-                           values("tube_widths", Real, 0), values("smoothings", Real, 0))
+                           values("tube_widths", Real, 0),
+                           values("trim_starts", Real, 0, below=1.0),
+                           values("smoothings", Real, 0))
 
     def _scorer(self, X, y, labels):
         if self.scoring is None:
             return paper_mse_scorer
-        if self.scoring == "rollout":
+        rollout_metrics = {"rollout": "relative_dtw", "rollout_mse": "mse"}
+        if isinstance(self.scoring, str) and self.scoring in rollout_metrics:
             # a segment of one demonstration stops short of the target
             horizon = 1.0 if self.single_demonstration_ else 2.0
-            return make_rollout_scorer("relative_dtw", dt=sampling_time(X, y, labels),
-                                       horizon=horizon)
+            return make_rollout_scorer(rollout_metrics[self.scoring],
+                                       dt=sampling_time(X, y, labels), horizon=horizon)
         return check_scoring(self, scoring=self.scoring)
 
     def _base_estimator(self):
@@ -342,8 +361,10 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.best_score_ = float(mean[best])
         params = candidates[best]
         self.tube_width_ = params["tube_width"]
+        self.trim_start_ = params["trim_start"]
         demos = self._normalise(X, y, sample_weight)
-        Z, Zdot, weights = self._training_data(*demos, tube_width=self.tube_width_)
+        Z, Zdot, weights = self._training_data(*demos, tube_width=self.tube_width_,
+                                               trim_start=self.trim_start_)
         result = fit_certified_field(
             Z, Zdot, sample_weight=weights,
             **self._core_options(params["alpha"], params["beta"], params["smoothing"]),

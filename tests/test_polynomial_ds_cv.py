@@ -95,6 +95,7 @@ def test_splitter_and_scoring_are_honoured(sine):
     ({"alphas": [0]}, "alphas must be"),
     ({"smoothings": [-1.0]}, "smoothings must be"),
     ({"betas": [1.5]}, "betas must be"),
+    ({"trim_starts": [0.05, 1.0]}, "trim_starts must be .* < 1"),
 ])
 def test_bad_grids_are_rejected(sine, params, match):
     X, y, _ = sine
@@ -125,3 +126,36 @@ def test_rollout_scoring_chooses_on_held_out_rollouts(sine, lasa):
     # the score is minus the mean relative DTW of the held-out rollouts
     assert np.all(scores > -0.2)
     assert model.tube_width_ in (0.0, 0.05)
+
+
+def test_start_trims_scored_on_time_aligned_rollouts(sine, lasa):
+    # scoring="rollout_mse": minus the held-out rollouts' time-aligned MSE
+    # (Table 1), over a grid of start trims; each trim is its own training set
+    from plyds_sklearn._core._folds import sampling_time
+    from plyds_sklearn.metrics import reproduction_errors
+
+    X, y, groups = sine
+    train = groups < 4
+    X, y, groups = X[train], y[train], groups[train]
+    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5], betas=[1],
+                                    trim_starts=[0.0, 0.3], cv=4, scoring="rollout_mse")
+    model.fit(X, y, groups=groups)
+    results = model.cv_results_
+    assert_allclose(results["param_trim_start"], [0.0, 0.3])
+    assert np.all(np.isfinite(results["mean_test_score"]))
+    assert model.trim_start_ == results["params"][int(np.argmin(results["rank_test_score"]))][
+        "trim_start"]
+
+    # a fold's score is minus the mean rollout MSE of a plain fit with that trim
+    fold_train, fold_test = demonstration_folds(X, y, groups, GroupKFold(4))[0]
+    params = results["params"][1]
+    plain = PolynomialDSRegressor(**params).fit(X[fold_train], y[fold_train])
+    held_out = [X[fold_test][groups[fold_test] == g] for g in np.unique(groups[fold_test])]
+    errors = reproduction_errors(plain, held_out, dt=sampling_time(X, y, groups))
+    assert results["split0_test_score"][1] == pytest.approx(-np.mean(errors["mse"]), rel=1e-3)
+
+    # the refit trims as chosen
+    refit = PolynomialDSRegressor(**results["params"][int(np.argmin(results["rank_test_score"]))])
+    refit.fit(X, y)
+    speed = np.sqrt(np.mean(np.sum(y**2, axis=1)))
+    assert_allclose(model.predict(X[::25]), refit.predict(X[::25]), atol=1e-4 * speed)
