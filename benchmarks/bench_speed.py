@@ -11,9 +11,13 @@ Prints, in one run on this machine (medians of ``--repeats`` runs):
    configurations: LASA Angle (7 x 1000), the same tiled 10x with jitter
    (70 000), and a stable nonlinear system in 2-D..7-D (20 demonstrations x
    200 samples) at alpha 1..3 where the Gram matrix stays small;
-2. ``PolynomialDSRegressorCV()`` (default grid) against one
+2. the certified fit with Clarabel's QDLDL factorisation against the
+   default one (:func:`~plyds_sklearn._core._conic.default_direct_solve_method`,
+   faer where Clarabel has it), on LASA Angle at the defaults and on 7-D at
+   alpha=2;
+3. ``PolynomialDSRegressorCV()`` (default grid) against one
    ``LPVDSRegressor`` fit on the same data;
-3. a rollout of 10 000 starts x 1000 steps of a 2-D alpha=3 field.
+4. a rollout of 10 000 starts x 1000 steps of a 2-D alpha=3 field.
 
 Targets (issue "Speed"): ratio <= 3 at the defaults on 7 000 and 70 000
 samples, 7-D alpha=2 certified in <= 5 s, the CV search <= 1 LPV-DS fit,
@@ -34,6 +38,7 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import PolynomialFeatures
 
 from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor, PolynomialDSRegressorCV
+from plyds_sklearn._core._conic import default_direct_solve_method
 from plyds_sklearn._core._rollout import rk4_rollout
 from plyds_sklearn._core._sos import default_degrees
 from plyds_sklearn.datasets import load_lasa
@@ -149,6 +154,23 @@ def main(argv=None):
     print(f"certified fit vs least squares, median of {repeats} (stages: one more fit "
           "under cProfile, cumulative s)")
     print_fit_rows(rows)
+
+    # the KKT factorisation: QDLDL against the default, interleaved
+    method = default_direct_solve_method()
+    print(f"\nKKT factorisation: qdldl vs {method} (default), median of {repeats}")
+    cases = [("LASA Angle, defaults", X, y, {})]
+    if not args.quick:
+        cases.append(("7-D system, alpha=2", *stable_system(7), {"alpha": 2, "beta": 1}))
+    for name, Xc, yc, params in cases:
+        qdldl = PolynomialDSRegressor(**params, solver_options={"direct_solve_method": "qdldl"})
+        default = PolynomialDSRegressor(**params)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            times = [(median_time(lambda: qdldl.fit(Xc, yc), 1),
+                      median_time(lambda: default.fit(Xc, yc), 1)) for _ in range(repeats)]
+        slow, fast = np.median(times, axis=0)
+        print(f"{name:<24} qdldl {slow:7.3f} s  {method} {fast:7.3f} s  speed-up {slow / fast:4.2f}"
+              f"  (losses {qdldl.training_loss_:.6g} / {default.training_loss_:.6g})")
 
     # the cross-validated search against one LPV-DS fit, same data
     train = angle.groups < 5

@@ -3,7 +3,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from plyds_sklearn._core._conic import (
+    SOLVER_TOLERANCE,
     ProgramBuilder,
+    default_direct_solve_method,
     solve_conic,
     triangle_indices,
     triangle_to_matrix,
@@ -36,6 +38,21 @@ def test_clarabel_direct_and_cvxpy_agree_with_projection():
     for solution in (direct, through_cvxpy):
         X = triangle_to_matrix(builder.block(solution.x, "X"), 4)
         assert_allclose(X, expected, atol=1e-6)
+
+
+@pytest.mark.parametrize("method", ["qdldl", "faer"])
+def test_kkt_factorisations_agree(method):
+    # the default factorisation (faer where Clarabel has it) and the others
+    # reach the same solution, to the solver's tolerance
+    if method == "faer" and default_direct_solve_method() != "faer":
+        pytest.skip("this Clarabel build has no faer")
+    rng = np.random.default_rng(1)
+    M = rng.normal(size=(6, 6))
+    builder = _nearest_psd_program((M + M.T) / 2)
+    default = solve_conic(builder.build())
+    chosen = solve_conic(builder.build(), solver_options={"direct_solve_method": method})
+    assert default.success and chosen.success
+    assert_allclose(chosen.x, default.x, atol=100 * SOLVER_TOLERANCE * np.abs(default.x).max())
 
 
 def test_infeasible_program_reports_failure():
