@@ -57,6 +57,9 @@ CONFIGS = {
     "lead_in": [{"lead_in": 0.05}, {"lead_in": 0.1}, {"lead_in": 0.2}],
     # the acceleration from rest left out (results/tune_trim_start.md)
     "trim_start": [{"trim_start": t} for t in (0.0, 0.02, 0.05, 0.1)],
+    # the certificate's margin, which bounds the rate of the final approach
+    # from below (one-demo rollouts that end slowly, results/tune_eps.md)
+    "eps": [{"eps": 0.02}, {"eps": 0.05}],
     "default": [{}],
 }
 
