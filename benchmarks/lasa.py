@@ -71,7 +71,8 @@ from plyds_sklearn.metrics import (
 
 PAPER_MOTIONS = ["GShape", "PShape", "Sine", "Worm", "Angle", "CShape", "NShape",
                  "DoubleBendedLine"]
-METHODS = ["PLYDS", "PLYDS-CV", "PLYDS-CV-rollout", "SEDS", "LPV-DS", "BC", "SDS-EF", "GAIL"]
+METHODS = ["PLYDS", "PLYDS-CV", "PLYDS-CV-rollout", "PLYDS-CV-timed", "SEDS", "LPV-DS", "BC",
+           "SDS-EF", "GAIL"]
 DEFAULT_METHODS = ["PLYDS", "PLYDS-CV", "SEDS", "LPV-DS", "BC"]
 # the summaries give each method's geometric-mean ratio to this one
 REFERENCE_METHOD = "LPV-DS"
@@ -96,6 +97,12 @@ def make_methods(quick, select, grid_methods=()):
             alphas=(3,), smoothings=(1e-5,), tube_widths=(0.03, 0.06), scoring="rollout")
             if quick else PolynomialDSRegressorCV(tube_widths=(0.03, 0.06),
                                                   scoring="rollout"), None),
+        # the start trim chosen per task on time-aligned held-out rollouts (the
+        # Table 1 metric), smoothing as chosen on the 3-D tuning data
+        # (results/tune_trim_start.md)
+        "PLYDS-CV-timed": (PolynomialDSRegressorCV(
+            alphas=(3,) if quick else "auto", smoothings=(1e-6,), trim_starts=(0.02, 0.05, 0.1),
+            scoring="rollout_mse"), None),
         "SEDS": (SEDSRegressor(max_iter=100 if quick else 500, random_state=0),
                  {"n_components": [3, 5]}),
         "LPV-DS": (LPVDSRegressor(random_state=0), {"n_components": [3, 5, 7]}),
