@@ -1,9 +1,11 @@
 """SDSEFRegressor: stable dynamical systems through Euclideanizing flows."""
 
+import warnings
 from numbers import Integral, Real
 
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils import check_random_state
 
 from .._base import DynamicalSystemMixin, rms_speed
@@ -224,7 +226,7 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         )
         self.velocity_scale_ = rms_speed(Zdot, weights)
         keep = evenly_spaced(len(Z), self.max_samples)
-        self.params_, self.loss_curve_ = fit_flow(
+        self.params_, self.loss_curve_, breakdown = fit_flow(
             initial, Z[keep], Zdot[keep] / self.velocity_scale_,
             weights[keep] / weights[keep].sum(),
             learning_rate=self.learning_rate, max_iter=self.max_iter, l2=self.l2,
@@ -232,6 +234,15 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             tol=self.tol,
         )
         self.n_iter_ = len(self.loss_curve_)
+        if breakdown is not None:
+            if self.n_iter_ == 0:
+                raise ValueError(f"SDSEFRegressor could not start training: {breakdown}.")
+            warnings.warn(
+                f"SDSEFRegressor stopped training early: {breakdown}; the weights of "
+                "the lowest training loss before it are kept. A smaller learning_rate "
+                "or another random_state may train further.",
+                ConvergenceWarning,
+            )
         # psi(0) once, not at every field evaluation of predict and rollout
         self.latent_origin_ = latent_origin(np, self.params_, Z.shape[1], Z.dtype)
         return self

@@ -36,6 +36,12 @@ def fit_flow(params, Z, Zdot, weights, *, learning_rate, max_iter, l2, clip_valu
         The parameters of the lowest training loss seen.
     losses : ndarray
         Training loss per epoch.
+    breakdown : str or None
+        Why training stopped before convergence or ``max_iter``, when it did
+        for a numerical reason: a non-finite loss, or a flow Jacobian that
+        became singular in float32 (an exponential scale of a coupling layer
+        under- or overflowing); the parameters returned are then those of the
+        lowest loss before it.
     """
     torch = import_optional("torch", extra="neural", caller="SDSEFRegressor.fit")
     tensors = {key: torch.tensor(value, dtype=torch.float32) for key, value in params.items()}
@@ -46,15 +52,20 @@ def fit_flow(params, Z, Zdot, weights, *, learning_rate, max_iter, l2, clip_valu
     Zdot_t = torch.tensor(Zdot, dtype=torch.float32)
     w_t = torch.tensor(weights, dtype=torch.float32)
     optimizer = torch.optim.Adam(learned, lr=learning_rate)
-    best, best_loss, stall, losses = None, np.inf, 0, []
-    for _ in range(max_iter):
+    best, best_loss, stall, losses, breakdown = None, np.inf, 0, [], None
+    for epoch in range(max_iter):
         optimizer.zero_grad()
-        residual = flow_velocity(torch, tensors, Z_t) - Zdot_t
+        try:
+            residual = flow_velocity(torch, tensors, Z_t) - Zdot_t
+        except torch.linalg.LinAlgError:
+            breakdown = f"the flow's Jacobian became singular in float32 at epoch {epoch}"
+            break
         data_loss = w_t @ torch.sum(residual**2, dim=1)
         loss = data_loss + l2 * sum(torch.sum(t**2) for t in learned)
         value = float(loss.detach())
         losses.append(value)
         if not np.isfinite(value):
+            breakdown = f"the training loss became {value} at epoch {epoch}"
             break
         if value < best_loss * (1 - tol):
             best = {key: t.detach().clone() for key, t in tensors.items()}
@@ -69,4 +80,4 @@ def fit_flow(params, Z, Zdot, weights, *, learning_rate, max_iter, l2, clip_valu
     if best is None:
         best = tensors
     return ({key: t.detach().double().numpy() for key, t in best.items()},
-            np.array(losses))
+            np.array(losses), breakdown)

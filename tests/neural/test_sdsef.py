@@ -114,3 +114,32 @@ def test_min_speed_bounds_the_speed_scalar_everywhere():
     assert np.all(speed >= 0.3) and np.min(speed) < 0.3 + 1e-6  # the network vanishes there
     original = {**params, "min_speed": np.array(1e-12)}
     assert np.min(speed_network(np, original, far)) < 1e-6
+
+
+def test_a_singular_jacobian_stops_training_with_the_best_weights(sine, monkeypatch):
+    # float32 training can meet a flow Jacobian that is numerically singular
+    # (measured: LASA Angle trained on its third demonstration alone); the fit
+    # keeps the weights of the lowest loss before it and warns
+    import torch
+    from sklearn.exceptions import ConvergenceWarning
+
+    from plyds_sklearn.neural import _training
+
+    _, X, y = sine
+    calls = {"n": 0}
+
+    def breaks_at_epoch_30(xp, params, Z, origin=None):
+        calls["n"] += 1
+        if calls["n"] > 30:
+            raise torch.linalg.LinAlgError("singular")
+        return flow_velocity(xp, params, Z, origin)
+
+    monkeypatch.setattr(_training, "flow_velocity", breaks_at_epoch_30)
+    with pytest.warns(ConvergenceWarning, match="singular in float32 at epoch 30"):
+        model = _small().fit(X, y)
+    assert model.n_iter_ == 30
+    assert np.isfinite(model.predict(X)).all()
+    # 30 epochs of training kept, not the initial weights (those of one epoch)
+    monkeypatch.setattr(_training, "flow_velocity", flow_velocity)
+    untrained = _small(max_iter=1).fit(X, y)
+    assert model.score(X, y) > untrained.score(X, y) + 0.1
