@@ -76,10 +76,10 @@ def _split(task, split, configs):
         warnings.simplefilter("ignore")
         for config in [None, *configs]:
             model = _estimator(config)
-            if "search" in (config or {}):
-                model.fit(data.data[train], data.target[train], groups=data.groups[train])
-            else:
-                model.fit(data.data[train], data.target[train])
+            # the search's folds are whole demonstrations
+            groups = ({"groups": data.groups[train]}
+                      if isinstance(model, PolynomialDSRegressorCV) else {})
+            model.fit(data.data[train], data.target[train], **groups)
             errors = reproduction_errors(model, held_out, dt=data.dt)
             rows.append({"config": "LPV-DS" if config is None else json.dumps(config),
                          "task": task, "split": split,

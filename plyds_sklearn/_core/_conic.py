@@ -335,8 +335,8 @@ def default_direct_solve_method():
 
     faer's supernodal LDL factorises the dense blocks that the Gram matrices
     put into the KKT system much faster than QDLDL (measured with
-    ``benchmarks/bench_speed.py``: 1.7x on a 2-D fit at the default degrees,
-    4x on 7-D at ``alpha=2``), with the same iterates up to rounding.
+    ``benchmarks/bench_speed.py``: 1.48x on LASA Angle at the default degrees,
+    4.4x on 7-D at ``alpha=2``), with the same iterates up to rounding.
     Builds without it reject the name when a solver is created.
     """
     import clarabel
