@@ -80,6 +80,27 @@ def test_penalty_folded_into_the_factor_is_the_penalised_least_squares():
     assert np.linalg.cond(R @ transform) < 1 + 1e-6
 
 
+def test_factor_by_blocks_gives_the_loss_of_every_coefficient():
+    # more samples than three QR blocks, uneven weights and column scales:
+    # 1/2 |R C - B|^2 differs from the weighted loss by a constant only
+    from plyds_sklearn._core._certified_fit import _QR_BLOCK_ROWS
+    rng = np.random.default_rng(1)
+    n = 3 * _QR_BLOCK_ROWS + 17
+    features = evaluate_monomials(rng.uniform(-2, 2, size=(n, 2)),
+                                  monomial_exponents(2, 0, 5))
+    targets = rng.normal(size=(n, 2))
+    weights = rng.uniform(0.1, 1.0, size=n) / n
+    R, B, _ = regression_factor(features, targets, weights)
+
+    def loss(C):
+        return 0.5 * weights @ np.sum((features @ C - targets) ** 2, axis=1)
+
+    constant = loss(np.zeros_like(B)) - 0.5 * np.sum(B**2)
+    for _ in range(3):
+        C = rng.normal(size=B.shape)
+        assert_allclose(0.5 * np.sum((R @ C - B) ** 2) + constant, loss(C), rtol=1e-9)
+
+
 def test_smoothing_tames_extrapolation_from_one_demonstration(lasa):
     motion = lasa("CShape")
     train, test = motion.groups == 0, motion.groups != 0

@@ -218,19 +218,19 @@ def lead_in_samples(X, velocities, weights, *, length, weight=0.25, clearance=0.
     extent = float(np.max(X.max(axis=0) - X.min(axis=0)))
     reach = length * extent
     demos = split_demonstrations(X)
-    tree = None
-    if clearance > 0 and len(demos) > 1:  # one tree for every demonstration's test
-        tree = cKDTree(X)
-        labels = np.repeat(np.arange(len(demos)), [len(d) for d in demos])
+    radius = clearance * extent
+    tree = cKDTree(X) if clearance > 0 and len(demos) > 1 else None
     out = []
-    for k, demo in enumerate(demos):
+    for demo in demos:
         steps = np.linalg.norm(np.diff(X[demo], axis=0), axis=1)
         travelled = np.concatenate([[0.0], np.cumsum(steps)])
         near = demo[(travelled > 0) & (travelled <= reach)]  # the start is its own mirror
         mirrored = 2.0 * X[demo[0]] - X[near]
         if tree is not None and len(near):
-            neighbours = tree.query_ball_point(mirrored, clearance * extent)
-            free = np.array([np.all(labels[i] == k) for i in neighbours], dtype=bool)
+            # free where every sample within the radius is the demonstration's own
+            n_all = tree.query_ball_point(mirrored, radius, return_length=True)
+            n_own = cKDTree(X[demo]).query_ball_point(mirrored, radius, return_length=True)
+            free = n_all == n_own
             near, mirrored = near[free], mirrored[free]
         out.append((mirrored, velocities[near], weight * weights[near]))
     return tuple(np.concatenate(parts) for parts in zip(*out))
