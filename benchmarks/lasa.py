@@ -176,14 +176,14 @@ def _certified(model):
 
 
 def evaluate(experiment, method, estimator, motion_name, splits, *, stability_starts=0,
-             noise=0.0):
+             noise=0.0, split_ids=None):
     """``cross_validate`` one method on one motion over splits of whole demonstrations.
 
     ``splits`` lists (train demonstrations, test demonstrations); the
     returned rows (one per split) carry the fit and score times of
     ``cross_validate``, the velocity and rollout errors on the held-out
     demonstrations (and the stability rate when asked) and whether each fit
-    is certified.
+    is certified. ``split_ids`` numbers the rows' splits (default ``0, 1, ...``).
     """
     motion = load_lasa(motion_name)
     X, y, groups = motion.data, motion.target, motion.groups
@@ -199,10 +199,11 @@ def evaluate(experiment, method, estimator, motion_name, splits, *, stability_st
             return_estimator=True, error_score=np.nan,
             params={"groups": groups} if _takes_groups(estimator) else None,
         )
+    split_ids = range(len(cv)) if split_ids is None else split_ids
     rows = []
     for i, (train_idx, _) in enumerate(cv):
         row = {"experiment": experiment, "method": method, "motion": motion_name,
-               "split": i, "n_train": len(train_idx), "noise": noise,
+               "split": int(split_ids[i]), "n_train": len(train_idx), "noise": noise,
                "fit_time": float(result["fit_time"][i]),
                "score_time": float(result["score_time"][i])}
         for key, values in result.items():
@@ -259,8 +260,14 @@ def plan(args):
         elif experiment == "noise":
             variants = [(f"{name} noise={level}", est, {"noise": level})
                         for level in (0.0, 1.0, 2.0, 5.0) for name, est in chosen.items()]
+    # resume a run: the protocol's splits from ``first_split`` on, numbered as in it
+    first = getattr(args, "first_split", 0)
+    if not 0 <= first < len(splits):
+        raise ValueError(f"--first-split {first}: the experiment has {len(splits)} splits")
+    split_ids = list(range(first, len(splits)))
+    splits = splits[first:]
     return [dict(experiment=experiment, method=name, estimator=est, motion_name=motion,
-                 splits=splits, **extra)
+                 splits=splits, split_ids=split_ids, **extra)
             for motion in motions for name, est, extra in variants]
 
 
@@ -479,6 +486,9 @@ def main(argv=None):
     parser.add_argument("--methods", nargs="+", default=DEFAULT_METHODS, choices=METHODS)
     parser.add_argument("--motions", nargs="+", default=None)
     parser.add_argument("--n-splits", type=int, default=None)
+    parser.add_argument("--first-split", type=int, default=0,
+                        help="skip the protocol's first splits (resume a run; rows keep "
+                             "the protocol's split numbers)")
     parser.add_argument("--n-jobs", type=int, default=1)
     parser.add_argument("--backend", choices=["loky", "dask"], default="loky")
     parser.add_argument("--scheduler", default=None,

@@ -4,6 +4,7 @@ import csv
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,6 +56,24 @@ def test_quick_ablation_shows_the_unconstrained_fit_is_not_stable(lasa_benchmark
 def test_unknown_experiment_is_rejected(lasa_benchmark):
     with pytest.raises(SystemExit):
         lasa_benchmark.main(["everything"])
+
+
+def test_first_split_resumes_with_the_protocol_split_numbers(lasa_benchmark):
+    import argparse
+
+    def jobs(first):
+        args = argparse.Namespace(experiment="paper", quick=True, select="fixed",
+                                  grid_methods=[], methods=["LPV-DS"], motions=["Angle"],
+                                  n_splits=3, first_split=first)
+        return lasa_benchmark.plan(args)
+
+    full, resumed = jobs(0)[0], jobs(1)[0]
+    assert resumed["split_ids"] == [1, 2]
+    for (train, test), (train_full, test_full) in zip(resumed["splits"], full["splits"][1:]):
+        np.testing.assert_array_equal(train, train_full)
+        np.testing.assert_array_equal(test, test_full)
+    with pytest.raises(ValueError, match="has 3 splits"):
+        jobs(3)
 
 
 def test_dask_backend_runs_the_same_jobs(lasa_benchmark, tmp_path):
