@@ -93,10 +93,11 @@ def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed, offset=None, unit=None)
         ``paths[:, 0]`` is ``X0`` (in ``x``).
     """
     X = np.array(X0, dtype=float)
-    paths = np.empty((X.shape[0], n_steps + 1, X.shape[1]))
+    # time-major while integrating: each step writes one contiguous block
+    paths = np.empty((n_steps + 1, X.shape[0], X.shape[1]))
     offset = np.zeros(X.shape[1]) if offset is None else np.asarray(offset, dtype=float)
     scale = np.ones(X.shape[1]) if unit is None else np.asarray(unit, dtype=float)
-    paths[:, 0] = offset + scale * X
+    paths[0] = offset + scale * X
 
     def field(points):
         return speed_limited(velocity(points), max_speed, unit)
@@ -108,5 +109,5 @@ def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed, offset=None, unit=None)
         k3 = field(X + half * k2)
         k4 = field(X + dt * k3)
         X = X + sixth * (k1 + 2.0 * (k2 + k3) + k4)
-        paths[:, step] = offset + scale * X
-    return paths
+        paths[step] = offset + scale * X
+    return np.ascontiguousarray(paths.transpose(1, 0, 2))
