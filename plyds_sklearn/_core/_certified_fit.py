@@ -115,11 +115,11 @@ def regression_factor(features, targets, weights, penalty_rows=None):
     """
     n_features = features.shape[1]
     root_w = np.sqrt(weights)[:, None]
+    size = _QR_BLOCK_ROWS
     factors = [
-        _triangular_factor(root_w[rows] * np.hstack([features[rows], targets[rows]]))
-        for rows in map(slice, range(0, len(features), _QR_BLOCK_ROWS),
-                        range(_QR_BLOCK_ROWS, len(features) + _QR_BLOCK_ROWS,
-                              _QR_BLOCK_ROWS))
+        _triangular_factor(root_w[s:s + size]
+                           * np.hstack([features[s:s + size], targets[s:s + size]]))
+        for s in range(0, len(features), size)
     ]
     if penalty_rows is not None:
         factors.append(np.hstack(
