@@ -7,7 +7,8 @@ Prints, in one run on this machine (medians of ``--repeats`` runs):
    monomial features (``PolynomialFeatures(2 * alpha, include_bias=False) +
    LinearRegression``), their ratio, and a per-stage profile of one more fit
    (cProfile, cumulative seconds: features, factorisation, V-step, problem
-   build, solve, verification; and the number of conic solves);
+   build, the closed-form elimination of the field's coefficients where the
+   f-step uses it, solve, verification; and the number of conic solves);
    configurations: LASA Angle (7 x 1000), the same tiled 10x with jitter
    (70 000), and a stable nonlinear system in 2-D..7-D (20 demonstrations x
    200 samples) at alpha 1..3 where the Gram matrix stays small;
@@ -49,6 +50,7 @@ STAGES = {
     "factor": "regression_factor",
     "V-step": "data_lyapunov_starts",
     "build": "build",
+    "reduce": "reduced_field_program",
     "solve": "_solve_clarabel",
     "verify": "verify_certificate",
     "tube": "corrective_samples",

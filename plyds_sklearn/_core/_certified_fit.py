@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import linalg, sparse
+from scipy.linalg import lapack
 
 from .._base import rms_speed
 from ._conic import ProgramBuilder, solve_conic, triangle_indices, triangle_to_matrix
@@ -34,6 +35,7 @@ from ._lyapunov import (
     quadratic_lyapunov_gram,
 )
 from ._polynomial import evaluate_monomials, monomial_exponents
+from ._reduced_field import prefer_reduced_program, reduced_field_program
 from ._smoothness import curvature_factor, smoothing_box
 from ..exceptions import CertificateError
 from ._sos import (
@@ -126,6 +128,8 @@ def regression_factor(features, targets, weights, penalty_rows=None):
             [penalty_rows, np.zeros((penalty_rows.shape[0], targets.shape[1]))]
         ))
     upper = _triangular_factor(np.vstack(factors))
+    # fewer rows than unknowns: a square factor with zero rows (singular)
+    upper = np.vstack([upper, np.zeros((upper.shape[1] - upper.shape[0], upper.shape[1]))])
     R, B = upper[:n_features, :n_features], upper[:n_features, n_features:]
     # column norms of the stacked rows (R^T R is their Gram matrix); a QR is
     # invariant to column scaling, so equilibrating afterwards is exact
@@ -138,6 +142,17 @@ def regression_factor(features, targets, weights, penalty_rows=None):
     else:  # too few distinct samples for the degree: scale columns only
         transform = np.diag(column_scale)
     return R, B, transform
+
+
+def _well_conditioned(R):
+    """Whether ``R`` (upper triangular) is invertible after column
+    equilibration, by LAPACK's condition estimate (the test of
+    :func:`regression_factor`, without an SVD)."""
+    column_norm = np.sqrt(np.sum(R**2, axis=0))
+    if not np.all(column_norm > 0):
+        return False
+    rcond, info = lapack.dtrcon(R / column_norm, norm="1", uplo="U")
+    return info == 0 and rcond > 1.0 / _MAX_CONDITION
 
 
 def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, lambda2,
@@ -266,6 +281,10 @@ class _Fitter:
         self.R, self.B, self.transform = regression_factor(
             self.features, scaled_targets / self.speed_scale, weights, self.penalty_rows
         )
+        self.eliminate_coefficients = (
+            prefer_reduced_program(structure, lambda1=lambda1, lambda2=lambda2)
+            and _well_conditioned(self.R)
+        )
         self.history = []
 
     def _solve(self, builder, step):
@@ -287,6 +306,24 @@ class _Fitter:
         return (value + self.lambda2 * float(np.sum(scaled**2))
                 + self.lambda1 * float(np.sum(np.abs(scaled))))
 
+    def _field_program(self, lyapunov_gram, margin):
+        # the f-step's program and the map from its solution to C / speed_scale:
+        # over the Gram matrix alone when that is smaller, else over (C, G)
+        if self.eliminate_coefficients:
+            reduced = reduced_field_program(
+                self.structure, lyapunov_gram, self.R, self.B, eps=self.eps,
+                high_degree_margin=margin, output_scale=self.output_scale,
+            )
+            if reduced is not None:
+                return reduced.builder, reduced.coefficients
+        builder = field_program(
+            self.structure, lyapunov_gram, self.R, self.B, self.transform,
+            eps=self.eps, lambda1=self.lambda1, lambda2=self.lambda2,
+            high_degree_margin=margin, output_scale=self.output_scale,
+        )
+        n_dims = self.structure.n_dims
+        return builder, lambda x: self.transform @ builder.block(x, "coef").reshape(-1, n_dims)
+
     def field_step(self, lyapunov_gram, step):
         """f-step for fixed Q; returns (coef, certificate, loss, objective) or None.
 
@@ -296,20 +333,13 @@ class _Fitter:
         with a 10 times larger high-degree margin.
         """
         for margin in (HIGH_DEGREE_MARGIN, 10 * HIGH_DEGREE_MARGIN):
-            builder = field_program(
-                self.structure, lyapunov_gram, self.R, self.B, self.transform,
-                eps=self.eps, lambda1=self.lambda1, lambda2=self.lambda2,
-                high_degree_margin=margin, output_scale=self.output_scale,
-            )
+            builder, coefficients = self._field_program(lyapunov_gram, margin)
             solution, record = self._solve(builder, step)
             if not solution.success:
                 record["verified"] = False
                 return None
-            coef = self.transform @ builder.block(solution.x, "coef").reshape(
-                -1, self.structure.n_dims
-            )
             coef = _remove_top_degree(
-                self.structure, lyapunov_gram, coef * self.speed_scale
+                self.structure, lyapunov_gram, coefficients(solution.x) * self.speed_scale
             )
             gram = triangle_to_matrix(
                 builder.block(solution.x, "gram"), self.structure.gram_exponents.shape[0]

@@ -37,6 +37,8 @@ __all__ = [
 ]
 
 _SQRT2 = np.sqrt(2.0)
+# a least-squares factor with more nonzeros than this fraction is multiplied densely
+_DENSE_FRACTION = 0.2
 
 
 def triangle_indices(size):
@@ -360,7 +362,12 @@ def _solve_clarabel(program, options):
     options = {**dict.fromkeys(_TOLERANCE_SETTINGS, SOLVER_TOLERANCE),
                "direct_solve_method": default_direct_solve_method(), **options}
     F = program.F
-    P = sparse.triu((F.T @ F).tocsc(), format="csc")
+    if F.nnz > _DENSE_FRACTION * F.shape[0] * F.shape[1]:
+        # a dense factor (the reduced f-step's): BLAS, not a sparse product
+        dense = F.toarray()
+        P = sparse.triu(sparse.csc_matrix(dense.T @ dense), format="csc")
+    else:
+        P = sparse.triu((F.T @ F).tocsc(), format="csc")
     q = program.c - F.T @ program.g
     cone_types = {
         "zero": clarabel.ZeroConeT,

@@ -1,0 +1,115 @@
+"""The f-step with the field's coefficients eliminated in closed form.
+
+For a fixed ``V`` the f-step (:func:`~._certified_fit.field_program`) is
+
+    minimise    1/2 |R C S - B|^2
+    subject to  derivative @ vec(C) = -gram_map @ g,   G(g) >= margins,
+
+a least squares in ``C`` under linear equalities that tie it to the Gram
+matrix. With ``Y = R C S`` the equalities read ``A vec(Y) = -M g`` and, for a
+fixed ``g``, the best ``Y`` is the projection of ``B`` onto that affine set:
+with ``A^T = Q1 R1`` (thin QR), ``Y = B - Q1 (R1^-T M g + Q1^T B)`` and the
+loss is ``1/2 |R1^-T M g + Q1^T B|^2`` + const. The program left to the conic
+solver has only the Gram matrix's variables; it has the same optimum.
+
+This pays when the coefficients outnumber the Gram matrix's entries (many
+dimensions at a moderate degree: 7-D at ``alpha=2`` has 2 303 coefficients
+and 666 Gram entries) and costs more than it saves otherwise (2-D at
+``alpha=5``: 130 coefficients, 378 Gram entries), so
+:func:`prefer_reduced_program` decides. It needs a pure least squares with an
+invertible factor: no elastic net, ``R`` well conditioned.
+"""
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from scipy import linalg
+from scipy.linalg import lapack
+
+from ._conic import ProgramBuilder, triangle_indices
+from ._sos import HIGH_DEGREE_MARGIN, gram_margins
+
+__all__ = ["ReducedFieldProgram", "prefer_reduced_program", "reduced_field_program"]
+
+# below this reciprocal condition number of R1, the equalities are treated as
+# nearly dependent and the full program is solved instead
+_MIN_RCOND = 1e-10
+
+
+@dataclass(frozen=True)
+class ReducedFieldProgram:
+    """An f-step over the Gram matrix alone.
+
+    Attributes
+    ----------
+    builder : ProgramBuilder
+        One block, ``"gram"`` (triangle of ``G``).
+    coefficients : callable
+        Maps the solution vector to ``C`` of shape ``(n_field, n_dims)``.
+    """
+
+    builder: ProgramBuilder
+    coefficients: Callable
+
+
+def prefer_reduced_program(structure, *, lambda1, lambda2):
+    """Whether the f-step should eliminate the coefficients: no elastic net,
+    and more coefficients than Gram entries."""
+    n_coef = structure.n_field * structure.n_dims
+    return lambda1 == 0 and lambda2 == 0 and n_coef > structure.n_gram_tri
+
+
+def reduced_field_program(structure, lyapunov_gram, R, B, *, eps,
+                          high_degree_margin=HIGH_DEGREE_MARGIN, output_scale=None):
+    """The f-step for a fixed ``Q`` with ``C`` eliminated (see module docstring).
+
+    Parameters
+    ----------
+    structure, lyapunov_gram, R, B, eps, high_degree_margin, output_scale
+        As for :func:`~._certified_fit.field_program`; ``R`` must be
+        invertible (no transform is needed: the program never sees ``C``).
+
+    Returns
+    -------
+    program : ReducedFieldProgram or None
+        ``None`` when the coefficient-matching equalities are nearly
+        dependent for this ``Q`` (the full program handles that case).
+    """
+    n_dims, n_field = structure.n_dims, structure.n_field
+    output_scale = np.ones(n_dims) if output_scale is None else np.asarray(output_scale)
+    rows, cols = triangle_indices(lyapunov_gram.shape[0])
+    derivative = structure.derivative_map_for_lyapunov(lyapunov_gram[rows, cols]).tocsc()
+    # A = derivative @ kron(R^-1, S^-1): the equalities in terms of Y = R C S
+    A = np.empty(derivative.shape)
+    for i in range(n_dims):
+        block = derivative[:, i::n_dims].toarray()
+        A[:, i::n_dims] = linalg.solve_triangular(R, block.T, trans="T").T / output_scale[i]
+    # monomials that grad V . f cannot reach: w^T G w must vanish there
+    reached = np.abs(A).max(axis=1) > 0
+    Q1, R1 = linalg.qr(A[reached].T, mode="economic", check_finite=False)
+    rcond, info = lapack.dtrcon(R1, norm="1", uplo="U")
+    if info != 0 or rcond < _MIN_RCOND:
+        return None
+    gram_map = structure.gram_map
+    W = linalg.solve_triangular(R1, gram_map[reached].toarray(), trans="T")
+    projected_target = Q1.T @ B.ravel()
+
+    builder = ProgramBuilder()
+    builder.add_variables("gram", structure.n_gram_tri)
+    builder.add_least_squares({"gram": W}, -projected_target)
+    unreached = gram_map[~reached]
+    unreached = unreached[unreached.getnnz(axis=1) > 0]
+    if unreached.shape[0]:
+        builder.add_equality({"gram": unreached}, np.zeros(unreached.shape[0]))
+    builder.add_psd_triangle(
+        "gram", structure.gram_exponents.shape[0],
+        shift=gram_margins(structure.gram_exponents, eps, high_degree_margin),
+    )
+
+    def coefficients(x):
+        g = builder.block(x, "gram")
+        Y = (B.ravel() - Q1 @ (W @ g + projected_target)).reshape(n_field, n_dims)
+        return linalg.solve_triangular(R, Y / output_scale)
+
+    return ReducedFieldProgram(builder=builder, coefficients=coefficients)
