@@ -191,7 +191,8 @@ def main(argv=None):
     model = PolynomialDSRegressor(alpha=3, beta=1).fit(X, y)
     n_starts, n_steps = (1000, 100) if args.quick else (10_000, 1000)
     starts = X[np.random.default_rng(1).integers(len(X), size=n_starts)]
-    rollout = median_time(lambda: model.rollout(starts, dt=angle.dt, n_steps=n_steps), 1)
+    model.rollout(starts[:100], dt=angle.dt, n_steps=10)  # warm-up, not timed
+    rollout = median_time(lambda: model.rollout(starts, dt=angle.dt, n_steps=n_steps), repeats)
     print(f"rollout {n_starts} starts x {n_steps} steps (alpha=3): {rollout:.2f} s "
           f"(target <= 3 s at 10 000 x 1000)")
     return rows

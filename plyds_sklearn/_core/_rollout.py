@@ -90,7 +90,10 @@ def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed, offset=None, unit=None)
     Returns
     -------
     paths : ndarray of shape (n_starts, n_steps + 1, n_dims)
-        ``paths[:, 0]`` is ``X0`` (in ``x``).
+        ``paths[:, 0]`` is ``X0`` (in ``x``). A view of the time-major
+        buffer filled while integrating (``paths[:, k]`` is contiguous):
+        copying 10 000 x 1000 steps to start-major order would cost a sixth
+        of the rollout.
     """
     X = np.array(X0, dtype=float)
     # time-major while integrating: each step writes one contiguous block
@@ -110,4 +113,4 @@ def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed, offset=None, unit=None)
         k4 = field(X + dt * k3)
         X = X + sixth * (k1 + 2.0 * (k2 + k3) + k4)
         paths[step] = offset + scale * X
-    return np.ascontiguousarray(paths.transpose(1, 0, 2))
+    return paths.transpose(1, 0, 2)
