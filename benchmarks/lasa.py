@@ -176,19 +176,20 @@ def _certified(model):
 
 
 def evaluate(experiment, method, estimator, motion_name, splits, *, stability_starts=0,
-             noise=0.0, split_ids=None):
+             noise=0.0):
     """``cross_validate`` one method on one motion over splits of whole demonstrations.
 
-    ``splits`` lists (train demonstrations, test demonstrations); the
-    returned rows (one per split) carry the fit and score times of
-    ``cross_validate``, the velocity and rollout errors on the held-out
-    demonstrations (and the stability rate when asked) and whether each fit
-    is certified. ``split_ids`` numbers the rows' splits (default ``0, 1, ...``).
+    ``splits`` maps each split's number in the protocol to its (train
+    demonstrations, test demonstrations); the returned rows (one per split)
+    carry the fit and score times of ``cross_validate``, the velocity and
+    rollout errors on the held-out demonstrations (and the stability rate
+    when asked) and whether each fit is certified.
     """
     motion = load_lasa(motion_name)
     X, y, groups = motion.data, motion.target, motion.groups
+    split_ids = list(splits)
     cv = [(np.flatnonzero(np.isin(groups, tr)), np.flatnonzero(np.isin(groups, te)))
-          for tr, te in splits]
+          for tr, te in splits.values()]
     if noise:
         estimator = TrainingNoise(estimator, noise=noise)
     with warnings.catch_warnings():
@@ -199,7 +200,6 @@ def evaluate(experiment, method, estimator, motion_name, splits, *, stability_st
             return_estimator=True, error_score=np.nan,
             params={"groups": groups} if _takes_groups(estimator) else None,
         )
-    split_ids = range(len(cv)) if split_ids is None else split_ids
     rows = []
     for i, (train_idx, _) in enumerate(cv):
         row = {"experiment": experiment, "method": method, "motion": motion_name,
@@ -264,10 +264,9 @@ def plan(args):
     first = getattr(args, "first_split", 0)
     if not 0 <= first < len(splits):
         raise ValueError(f"--first-split {first}: the experiment has {len(splits)} splits")
-    split_ids = list(range(first, len(splits)))
-    splits = splits[first:]
+    splits = {k: split for k, split in enumerate(splits) if k >= first}
     return [dict(experiment=experiment, method=name, estimator=est, motion_name=motion,
-                 splits=splits, split_ids=split_ids, **extra)
+                 splits=splits, **extra)
             for motion in motions for name, est, extra in variants]
 
 

@@ -68,10 +68,10 @@ def test_first_split_resumes_with_the_protocol_split_numbers(lasa_benchmark):
         return lasa_benchmark.plan(args)
 
     full, resumed = jobs(0)[0], jobs(1)[0]
-    assert resumed["split_ids"] == [1, 2]
-    for (train, test), (train_full, test_full) in zip(resumed["splits"], full["splits"][1:]):
-        np.testing.assert_array_equal(train, train_full)
-        np.testing.assert_array_equal(test, test_full)
+    assert list(resumed["splits"]) == [1, 2] and list(full["splits"]) == [0, 1, 2]
+    for k, (train, test) in resumed["splits"].items():
+        np.testing.assert_array_equal(train, full["splits"][k][0])
+        np.testing.assert_array_equal(test, full["splits"][k][1])
     with pytest.raises(ValueError, match="has 3 splits"):
         jobs(3)
 
