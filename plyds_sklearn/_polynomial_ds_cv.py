@@ -10,7 +10,7 @@ from sklearn.base import clone
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import check_scoring
 
-from ._core._certified_fit import data_lyapunov_starts, fit_certified_field
+from ._core._certified_fit import data_lyapunov_starts, fit_certified_field, sample_factor
 from ._core._conic import check_solver
 from ._core._folds import demonstration_folds, demonstration_groups, sampling_time
 from ._core._polynomial import evaluate_monomials, monomial_exponents
@@ -39,7 +39,8 @@ def _candidates(alphas, betas, tube_widths, trim_starts, smoothings):
 class _FoldData:
     """What every candidate of one fold with one tube width and start trim shares: the
     training data with its corrective samples, the monomial features of the
-    highest degree (lower degrees are its first columns) and the data
+    highest degree (lower degrees are its first columns), their factor with
+    the velocities (:func:`~._core._certified_fit.sample_factor`) and the data
     V-steps of each beta (they depend on neither the field's degree nor the
     smoothing)."""
 
@@ -49,6 +50,8 @@ class _FoldData:
         self.features = evaluate_monomials(
             self.Z, monomial_exponents(self.Z.shape[1], 1, 2 * max_alpha)
         )
+        self.factored_samples = sample_factor(self.features, self.Zdot,
+                                              self.weights / self.weights.sum())
         self.starts = {}
         if base.lyapunov == "learned":
             for beta in {c["beta"] for c in candidates}:
@@ -79,6 +82,7 @@ def _fold_scores(base, candidates, X, y, sample_weight, train, test, scorer):
                 warnings.simplefilter("ignore", ConvergenceWarning)
                 result = fit_certified_field(
                     data.Z, data.Zdot, sample_weight=data.weights, features=data.features,
+                    factored_samples=data.factored_samples,
                     lyapunov_starts=data.starts.get(params["beta"]),
                     **model._core_options(params["alpha"], params["beta"],
                                           params["smoothing"]),

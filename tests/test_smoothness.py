@@ -101,6 +101,28 @@ def test_factor_by_blocks_gives_the_loss_of_every_coefficient():
         assert_allclose(0.5 * np.sum((R @ C - B) ** 2) + constant, loss(C), rtol=1e-9)
 
 
+def test_factor_of_the_highest_degree_serves_every_lower_degree():
+    # a search factors the samples once: the leading columns of the factor at
+    # degree 8, with a penalty folded in afterwards, give the loss at degree 4
+    from plyds_sklearn._core._certified_fit import leading_factor, sample_factor
+    rng = np.random.default_rng(2)
+    Z = rng.uniform(-1, 1, size=(500, 2))
+    high = evaluate_monomials(Z, monomial_exponents(2, 1, 8))
+    n_low = monomial_exponents(2, 1, 4).shape[0]
+    low = high[:, :n_low]
+    targets = rng.normal(size=(500, 2))
+    weights = rng.uniform(0.1, 1.0, size=500)
+    weights /= weights.sum()
+    penalty = rng.normal(size=(n_low, n_low))
+    direct = regression_factor(low, targets, weights, penalty)
+    samples = leading_factor(sample_factor(high, targets, weights), high.shape[1], n_low)
+    reused = regression_factor(low, targets, weights, penalty, samples=samples)
+    for _ in range(3):
+        C = rng.normal(size=(n_low, 2))
+        assert_allclose(np.sum((reused[0] @ C - reused[1]) ** 2),
+                        np.sum((direct[0] @ C - direct[1]) ** 2), rtol=1e-9)
+
+
 def test_smoothing_tames_extrapolation_from_one_demonstration(lasa):
     motion = lasa("CShape")
     train, test = motion.groups == 0, motion.groups != 0

@@ -50,7 +50,9 @@ __all__ = [
     "data_lyapunov_starts",
     "field_program",
     "fit_certified_field",
+    "leading_factor",
     "regression_factor",
+    "sample_factor",
 ]
 
 # beyond this condition number of the scaled factor, do not invert it
@@ -97,25 +99,18 @@ def _triangular_factor(block):
     return np.triu(raw[: block.shape[1]])
 
 
-def regression_factor(features, targets, weights, penalty_rows=None):
-    """Small factor of the weighted least-squares loss, and a preconditioner.
+def sample_factor(features, targets, weights):
+    """Triangular factor of the weighted samples ``[features | targets]``.
 
-    Returns ``(R, B, transform)`` with ``1/2 sum_s w_s |features_s C - targets_s|^2
-    + 1/2 |penalty_rows C|^2 = 1/2 |R C - B|^2 + const`` (a QR of the
-    stacked data and penalty rows; the SDP never sees the samples), and
-    ``transform`` such that ``C = transform @ D`` makes the loss
-    ``1/2 |R transform D - B|^2`` well conditioned: it is ``R^-1`` after
-    column equilibration, unless ``R`` is near-singular. Folding the penalty
-    into the factor before equilibrating keeps its rows scaled like the
-    data's (added beside them, large penalties stall the interior point).
-
-    The QR is a tall-skinny one by blocks of :data:`_QR_BLOCK_ROWS` samples
-    (the blocks' factors stacked and factored again): as accurate as one
-    Householder QR, never holds a weighted copy of all the samples, and is
-    3-4 times faster on 10^5 samples, where one LAPACK call on the whole
-    matrix runs out of cache.
+    Returns ``U`` with ``sum_s w_s |[features_s, targets_s] @ v|^2 = |U @ v|^2``
+    for every ``v``: a tall-skinny QR by blocks of :data:`_QR_BLOCK_ROWS`
+    samples (the blocks' factors stacked and factored again), as accurate as
+    one Householder QR, without a weighted copy of all the samples, and 3-4
+    times faster on 10^5 samples, where one LAPACK call on the whole matrix
+    runs out of cache. Because ``U`` is triangular, its leading columns
+    factor the leading features (:func:`leading_factor`): a search over
+    degrees factors the samples once, at the highest.
     """
-    n_features = features.shape[1]
     root_w = np.sqrt(weights)[:, None]
     size = _QR_BLOCK_ROWS
     factors = [
@@ -123,11 +118,41 @@ def regression_factor(features, targets, weights, penalty_rows=None):
                            * np.hstack([features[s:s + size], targets[s:s + size]]))
         for s in range(0, len(features), size)
     ]
+    return _triangular_factor(np.vstack(factors))
+
+
+def leading_factor(upper, n_features_total, n_features):
+    """The :func:`sample_factor` of the first ``n_features`` of
+    ``n_features_total`` feature columns (with the same targets), from ``upper``.
+
+    Rows beyond ``n_features`` of a triangular factor vanish on those columns;
+    on the target columns they only add a constant to the loss, so they are
+    dropped.
+    """
+    rows = upper[:n_features]
+    return np.hstack([rows[:, :n_features], rows[:, n_features_total:]])
+
+
+def regression_factor(features, targets, weights, penalty_rows=None, *, samples=None):
+    """Small factor of the weighted least-squares loss, and a preconditioner.
+
+    Returns ``(R, B, transform)`` with ``1/2 sum_s w_s |features_s C - targets_s|^2
+    + 1/2 |penalty_rows C|^2 = 1/2 |R C - B|^2 + const`` (a QR of the
+    samples' :func:`sample_factor` stacked with the penalty rows; the SDP
+    never sees the samples), and ``transform`` such that ``C = transform @ D``
+    makes the loss ``1/2 |R transform D - B|^2`` well conditioned: it is
+    ``R^-1`` after column equilibration, unless ``R`` is near-singular.
+    Folding the penalty into the factor before equilibrating keeps its rows
+    scaled like the data's (added beside them, large penalties stall the
+    interior point). ``samples``, when given, is the samples' factor already
+    computed (``features`` then only gives the number of columns).
+    """
+    n_features = features.shape[1]
+    upper = sample_factor(features, targets, weights) if samples is None else samples
     if penalty_rows is not None:
-        factors.append(np.hstack(
+        upper = _triangular_factor(np.vstack([upper, np.hstack(
             [penalty_rows, np.zeros((penalty_rows.shape[0], targets.shape[1]))]
-        ))
-    upper = _triangular_factor(np.vstack(factors))
+        )]))
     # fewer rows than unknowns: a square factor with zero rows (singular)
     upper = np.vstack([upper, np.zeros((upper.shape[1] - upper.shape[0], upper.shape[1]))])
     R, B = upper[:n_features, :n_features], upper[:n_features, n_features:]
@@ -260,7 +285,7 @@ class _Fitter:
 
     def __init__(self, Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
                  solver_options, output_scale=None, smoothing=0.0, box=None,
-                 features=None):
+                 features=None, factored_samples=None):
         self.Z, self.Zdot, self.weights = Z, Zdot, weights
         self.output_scale = (np.ones(Z.shape[1]) if output_scale is None
                              else np.asarray(output_scale, dtype=float))
@@ -278,8 +303,14 @@ class _Fitter:
             self.penalty_rows = np.sqrt(2.0 * smoothing) * curvature_factor(
                 structure.field_exponents, lower, upper
             )
+        samples = None
+        if factored_samples is not None:  # of (features at some degree, Zdot)
+            samples = leading_factor(factored_samples, factored_samples.shape[1] - Z.shape[1],
+                                     structure.n_field)
+            samples[:, structure.n_field:] *= self.output_scale / self.speed_scale
         self.R, self.B, self.transform = regression_factor(
-            self.features, scaled_targets / self.speed_scale, weights, self.penalty_rows
+            self.features, scaled_targets / self.speed_scale, weights, self.penalty_rows,
+            samples=samples,
         )
         self.eliminate_coefficients = (
             prefer_reduced_program(structure, lambda1=lambda1, lambda2=lambda2)
@@ -439,6 +470,7 @@ def fit_certified_field(
     smoothing=0.0,
     smoothing_region=None,
     features=None,
+    factored_samples=None,
     lyapunov_starts=None,
 ):
     """Fit ``zdot = f(z)`` and a Lyapunov function certifying ``z -> 0``.
@@ -460,7 +492,7 @@ def fit_certified_field(
     sample_weight : ndarray of shape (n_samples,), default=None
     max_iter : int, default=5
         Maximum rounds of (margin V-step, f-step) refinement.
-    tol : float, default=1e-3
+    tol : float, default=1e-2
         Refinement stops when the objective improves by less than this fraction.
     solver : str, default="CLARABEL"
     solver_options : dict, default=None
@@ -469,6 +501,19 @@ def fit_certified_field(
         |(f(z_s) - zdot_s) * output_scale|^2``: with coordinates scaled per
         axis, ``z = u / output_scale``, this is the loss in the isotropic
         coordinates ``u``. ``None``: all ones.
+    smoothing : float, default=0.0
+        Weight of the curvature prior (:mod:`~._smoothness`).
+    smoothing_region : (ndarray, ndarray), default=None
+        Box of the curvature prior; ``None``: :func:`~._smoothness.smoothing_box` of ``Z``.
+    features : ndarray of shape (n_samples, n_monomials), default=None
+        The monomials of ``Z`` at this or a higher degree (only the first
+        ``n_field`` columns are used): a search computes them once.
+    factored_samples : ndarray, default=None
+        :func:`sample_factor` of ``(features, Zdot, sample_weight / sum)``,
+        ``features`` at this or a higher degree: a search over degrees and
+        smoothings factors the samples once (:func:`leading_factor`).
+    lyapunov_starts : list of (ndarray, str), default=None
+        :func:`data_lyapunov_starts` of the same data, computed once by a search.
 
     Returns
     -------
@@ -484,7 +529,8 @@ def fit_certified_field(
     quadratic = lyapunov == "quadratic"
     structure = decrease_structure(n_dims, alpha, 1 if quadratic else beta)
     fitter = _Fitter(Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
-                     solver_options, output_scale, smoothing, smoothing_region, features)
+                     solver_options, output_scale, smoothing, smoothing_region, features,
+                     factored_samples)
 
     basis = structure.lyapunov_exponents
     # V = |x - x*|^2 (isotropic in the user's coordinates) plus small higher terms
