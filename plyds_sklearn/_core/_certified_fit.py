@@ -24,7 +24,9 @@ its solve, whatever the solver's status, and only verified pairs are kept.
 from dataclasses import dataclass, field
 
 import numpy as np
+from joblib import Parallel, delayed
 from scipy import linalg, sparse
+from threadpoolctl import threadpool_info, threadpool_limits
 from scipy.linalg import lapack
 
 from .._base import rms_speed
@@ -59,6 +61,8 @@ __all__ = [
 _MAX_CONDITION = 1e8
 # rows per block of the tall-skinny QR of the samples (fits in cache)
 _QR_BLOCK_ROWS = 4096
+# from this many blocks on, they are factored in parallel threads
+_PARALLEL_BLOCKS = 4
 
 
 @dataclass(frozen=True)
@@ -113,12 +117,29 @@ def sample_factor(features, targets, weights):
     """
     root_w = np.sqrt(weights)[:, None]
     size = _QR_BLOCK_ROWS
-    factors = [
-        _triangular_factor(root_w[s:s + size]
-                           * np.hstack([features[s:s + size], targets[s:s + size]]))
-        for s in range(0, len(features), size)
-    ]
+    starts = range(0, len(features), size)
+
+    def block_factor(s):
+        return _triangular_factor(root_w[s:s + size]
+                                  * np.hstack([features[s:s + size], targets[s:s + size]]))
+
+    n_threads = min(len(starts), _blas_threads()) if len(starts) >= _PARALLEL_BLOCKS else 1
+    if n_threads > 1:
+        # LAPACK releases the GIL: the blocks run in parallel threads, as many
+        # as BLAS may use here, each with a single-threaded BLAS
+        with threadpool_limits(1, user_api="blas"):
+            factors = Parallel(n_jobs=n_threads, prefer="threads")(
+                delayed(block_factor)(s) for s in starts
+            )
+    else:
+        factors = [block_factor(s) for s in starts]
     return _triangular_factor(np.vstack(factors))
+
+
+def _blas_threads():
+    # the threads BLAS may use in this process (1 in a worker that limits it)
+    counts = [info["num_threads"] for info in threadpool_info() if info["user_api"] == "blas"]
+    return max(counts, default=1)
 
 
 def leading_factor(upper, n_features_total, n_features):
