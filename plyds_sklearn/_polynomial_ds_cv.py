@@ -10,7 +10,8 @@ from sklearn.base import clone
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import check_scoring
 
-from ._core._certified_fit import data_lyapunov_starts, fit_certified_field, sample_factor
+from ._core._certified_fit import data_lyapunov_starts, fit_certified_field
+from ._core._loss_factor import sample_factor
 from ._core._conic import check_solver
 from ._core._folds import demonstration_folds, demonstration_groups, sampling_time
 from ._core._polynomial import evaluate_monomials, monomial_exponents
@@ -40,7 +41,7 @@ class _FoldData:
     """What every candidate of one fold with one tube width and start trim shares: the
     training data with its corrective samples, the monomial features of the
     highest degree (lower degrees are its first columns), their factor with
-    the velocities (:func:`~._core._certified_fit.sample_factor`) and the data
+    the velocities (:func:`~._core._loss_factor.sample_factor`) and the data
     V-steps of each beta (they depend on neither the field's degree nor the
     smoothing)."""
 

@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose
 
 from plyds_sklearn import PolynomialDSRegressor
 from plyds_sklearn._core import _certified_fit
-from plyds_sklearn._core._certified_fit import _Fitter, _well_conditioned
+from plyds_sklearn._core._certified_fit import _Fitter
 from plyds_sklearn._core._conic import SOLVER_TOLERANCE, solve_conic
 from plyds_sklearn._core._lyapunov import quadratic_lyapunov_gram
 from plyds_sklearn._core._reduced_field import prefer_reduced_program
@@ -85,10 +85,6 @@ def test_elimination_is_chosen_where_it_shrinks_the_program():
 
 
 def test_a_singular_factor_keeps_the_full_program():
-    assert _well_conditioned(np.triu(np.ones((4, 4))))
-    singular = np.triu(np.ones((4, 4)))
-    singular[3, 3] = 0.0
-    assert not _well_conditioned(singular)
     X, y = _cubic_system(3)
     # three samples for 83 monomials: the loss factor is singular
     fitter = _fitter(X[:3], y[:3], alpha=3)

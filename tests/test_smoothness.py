@@ -5,7 +5,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from plyds_sklearn import PolynomialDSRegressor
-from plyds_sklearn._core._certified_fit import regression_factor
+from plyds_sklearn._core._loss_factor import regression_factor
 from plyds_sklearn._core._polynomial import evaluate_monomials, monomial_exponents
 from plyds_sklearn._core._smoothness import curvature_factor, curvature_gram, smoothing_box
 from plyds_sklearn.metrics import paper_mse
@@ -78,49 +78,6 @@ def test_penalty_folded_into_the_factor_is_the_penalised_least_squares():
     assert_allclose(from_factor, direct, rtol=1e-8, atol=1e-10)
     # the preconditioner whitens the factor
     assert np.linalg.cond(R @ transform) < 1 + 1e-6
-
-
-def test_factor_by_blocks_gives_the_loss_of_every_coefficient():
-    # more samples than three QR blocks, uneven weights and column scales:
-    # 1/2 |R C - B|^2 differs from the weighted loss by a constant only
-    from plyds_sklearn._core._certified_fit import _QR_BLOCK_ROWS
-    rng = np.random.default_rng(1)
-    n = 3 * _QR_BLOCK_ROWS + 17
-    features = evaluate_monomials(rng.uniform(-2, 2, size=(n, 2)),
-                                  monomial_exponents(2, 0, 5))
-    targets = rng.normal(size=(n, 2))
-    weights = rng.uniform(0.1, 1.0, size=n) / n
-    R, B, _ = regression_factor(features, targets, weights)
-
-    def loss(C):
-        return 0.5 * weights @ np.sum((features @ C - targets) ** 2, axis=1)
-
-    constant = loss(np.zeros_like(B)) - 0.5 * np.sum(B**2)
-    for _ in range(3):
-        C = rng.normal(size=B.shape)
-        assert_allclose(0.5 * np.sum((R @ C - B) ** 2) + constant, loss(C), rtol=1e-9)
-
-
-def test_factor_of_the_highest_degree_serves_every_lower_degree():
-    # a search factors the samples once: the leading columns of the factor at
-    # degree 8, with a penalty folded in afterwards, give the loss at degree 4
-    from plyds_sklearn._core._certified_fit import leading_factor, sample_factor
-    rng = np.random.default_rng(2)
-    Z = rng.uniform(-1, 1, size=(500, 2))
-    high = evaluate_monomials(Z, monomial_exponents(2, 1, 8))
-    n_low = monomial_exponents(2, 1, 4).shape[0]
-    low = high[:, :n_low]
-    targets = rng.normal(size=(500, 2))
-    weights = rng.uniform(0.1, 1.0, size=500)
-    weights /= weights.sum()
-    penalty = rng.normal(size=(n_low, n_low))
-    direct = regression_factor(low, targets, weights, penalty)
-    samples = leading_factor(sample_factor(high, targets, weights), high.shape[1], n_low)
-    reused = regression_factor(low, targets, weights, penalty, samples=samples)
-    for _ in range(3):
-        C = rng.normal(size=(n_low, 2))
-        assert_allclose(np.sum((reused[0] @ C - reused[1]) ** 2),
-                        np.sum((direct[0] @ C - direct[1]) ** 2), rtol=1e-9)
 
 
 def test_smoothing_tames_extrapolation_from_one_demonstration(lasa):

@@ -9,7 +9,7 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.mixture import GaussianMixture
 
 from .._base import DynamicalSystemMixin, rms_speed
-from .._core._certified_fit import regression_factor
+from .._core._loss_factor import regression_factor
 from .._core._conic import (
     ProgramBuilder,
     check_solver,

@@ -1,0 +1,73 @@
+"""The loss factor: exact by blocks, reusable across degrees, singular when it must be."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from plyds_sklearn._core import _loss_factor
+from plyds_sklearn._core._loss_factor import (
+    _QR_BLOCK_ROWS,
+    leading_factor,
+    regression_factor,
+    sample_factor,
+    well_conditioned,
+)
+from plyds_sklearn._core._polynomial import evaluate_monomials, monomial_exponents
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_factor_by_blocks_gives_the_loss_of_every_coefficient(threads, monkeypatch):
+    # more samples than three QR blocks, uneven weights and column scales:
+    # 1/2 |R C - B|^2 differs from the weighted loss by a constant only,
+    # with the blocks factored in one thread or in parallel
+    monkeypatch.setattr(_loss_factor, "_blas_threads", lambda: threads)
+    rng = np.random.default_rng(1)
+    n = 3 * _QR_BLOCK_ROWS + 17
+    features = evaluate_monomials(rng.uniform(-2, 2, size=(n, 2)),
+                                  monomial_exponents(2, 0, 5))
+    targets = rng.normal(size=(n, 2))
+    weights = rng.uniform(0.1, 1.0, size=n) / n
+    R, B, _ = regression_factor(features, targets, weights)
+
+    def loss(C):
+        return 0.5 * weights @ np.sum((features @ C - targets) ** 2, axis=1)
+
+    constant = loss(np.zeros_like(B)) - 0.5 * np.sum(B**2)
+    for _ in range(3):
+        C = rng.normal(size=B.shape)
+        assert_allclose(0.5 * np.sum((R @ C - B) ** 2) + constant, loss(C), rtol=1e-9)
+
+
+def test_factor_of_the_highest_degree_serves_every_lower_degree():
+    # a search factors the samples once: the leading columns of the factor at
+    # degree 8, with a penalty folded in afterwards, give the loss at degree 4
+    rng = np.random.default_rng(2)
+    Z = rng.uniform(-1, 1, size=(500, 2))
+    high = evaluate_monomials(Z, monomial_exponents(2, 1, 8))
+    n_low = monomial_exponents(2, 1, 4).shape[0]
+    low = high[:, :n_low]
+    targets = rng.normal(size=(500, 2))
+    weights = rng.uniform(0.1, 1.0, size=500)
+    weights /= weights.sum()
+    penalty = rng.normal(size=(n_low, n_low))
+    direct = regression_factor(low, targets, weights, penalty)
+    samples = leading_factor(sample_factor(high, targets, weights), high.shape[1], n_low)
+    reused = regression_factor(low, targets, weights, penalty, samples=samples)
+    for _ in range(3):
+        C = rng.normal(size=(n_low, 2))
+        assert_allclose(np.sum((reused[0] @ C - reused[1]) ** 2),
+                        np.sum((direct[0] @ C - direct[1]) ** 2), rtol=1e-9)
+
+
+def test_fewer_samples_than_monomials_give_a_singular_square_factor():
+    rng = np.random.default_rng(3)
+    features = evaluate_monomials(rng.uniform(-1, 1, size=(3, 2)), monomial_exponents(2, 1, 4))
+    R, B, transform = regression_factor(features, rng.normal(size=(3, 2)), np.full(3, 1 / 3))
+    assert R.shape == (14, 14) and B.shape == (14, 2)
+    assert not well_conditioned(R)
+    # the preconditioner falls back to a column scaling
+    assert np.count_nonzero(transform - np.diag(np.diag(transform))) == 0
+    assert well_conditioned(np.triu(np.ones((4, 4))))
+    singular = np.triu(np.ones((4, 4)))
+    singular[3, 3] = 0.0
+    assert not well_conditioned(singular)
