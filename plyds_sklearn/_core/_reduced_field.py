@@ -87,6 +87,8 @@ def reduced_field_program(structure, lyapunov_gram, R, B, *, eps,
         A[:, i::n_dims] = linalg.solve_triangular(R, block.T, trans="T").T / output_scale[i]
     # monomials that grad V . f cannot reach: w^T G w must vanish there
     reached = np.abs(A).max(axis=1) > 0
+    if np.count_nonzero(reached) > A.shape[1]:
+        return None  # more equalities than coefficients: dependent
     Q1, R1 = linalg.qr(A[reached].T, mode="economic", check_finite=False)
     rcond, info = lapack.dtrcon(R1, norm="1", uplo="U")
     if info != 0 or rcond < _MIN_RCOND:
