@@ -28,13 +28,17 @@ DTW, SEA and the final distance to the target:
 - ``size``: fit time against the number of training samples.
 
 Every experiment writes ``<out>/<experiment>.csv`` (one row per fit),
-``<out>/<experiment>.md`` (the summary table) and PNG figures. Jobs run with
+``<out>/<experiment>.md`` (the summary table) and PNG figures. While it runs,
+each finished (method, motion) job's rows go to
+``<out>/<experiment>.checkpoint.jsonl``; ``--resume`` continues a stopped run
+from it (the neural baselines' runs take hours). Jobs run with
 joblib (``--n-jobs``); ``--backend dask`` runs the same jobs on a
 ``dask.distributed`` cluster (a ``LocalCluster``, or ``--scheduler``).
 """
 
 import argparse
 import csv
+import json
 import sys
 import warnings
 from pathlib import Path
@@ -280,9 +284,25 @@ def _progress(iterable, total, enabled):
     return tqdm(iterable, total=total, file=sys.stderr, desc="method x motion")
 
 
-def execute(jobs, *, n_jobs=1, backend="loky", scheduler=None, progress=True):
-    """Run the jobs with joblib, locally or on a dask.distributed cluster."""
+def execute(jobs, *, n_jobs=1, backend="loky", scheduler=None, progress=True,
+            checkpoint=None):
+    """Run the jobs with joblib, locally or on a dask.distributed cluster.
+
+    ``checkpoint``, a path, receives each finished job's rows as JSON lines
+    the moment it finishes, so a long run that is stopped keeps them
+    (:func:`finished_rows`, ``--resume``).
+    """
     calls = (delayed(evaluate)(**job) for job in jobs)
+
+    def collect(results):
+        rows = []
+        for job_rows in _progress(results, len(jobs), progress):
+            if checkpoint is not None:
+                with open(checkpoint, "a") as handle:
+                    handle.writelines(json.dumps(row) + "\n" for row in job_rows)
+            rows.extend(job_rows)
+        return rows
+
     if backend == "dask":
         from dask.distributed import Client, LocalCluster
 
@@ -290,14 +310,17 @@ def execute(jobs, *, n_jobs=1, backend="loky", scheduler=None, progress=True):
                                                       threads_per_worker=1)
         with Client(scheduler or cluster):
             with parallel_config(backend="dask"):
-                results = Parallel(n_jobs=-1, return_as="generator_unordered")(calls)
-                rows = [row for rows in _progress(results, len(jobs), progress)
-                        for row in rows]
+                rows = collect(Parallel(n_jobs=-1, return_as="generator_unordered")(calls))
         if cluster is not None:
             cluster.close()
         return rows
-    results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(calls)
-    return [row for rows in _progress(results, len(jobs), progress) for row in rows]
+    return collect(Parallel(n_jobs=n_jobs, return_as="generator_unordered")(calls))
+
+
+def finished_rows(checkpoint):
+    """The rows a stopped run's checkpoint kept, and the (method, motion) jobs they finish."""
+    rows = [json.loads(line) for line in Path(checkpoint).read_text().splitlines() if line]
+    return rows, {(r["method"], r["motion"]) for r in rows}
 
 
 def _mean(rows, metric):
@@ -506,14 +529,27 @@ def main(argv=None):
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument("--from-csv", action="store_true",
                         help="only rebuild the table and figures from <out>/EXPERIMENT.csv")
+    parser.add_argument("--resume", action="store_true",
+                        help="keep the jobs that <out>/EXPERIMENT.checkpoint.jsonl of a "
+                             "stopped run finished, run the others")
     args = parser.parse_args(argv)
 
     start = perf_counter()
     if args.from_csv:
         rows = read_rows(args.out / f"{args.experiment}.csv")
     else:
-        rows = execute(plan(args), n_jobs=args.n_jobs, backend=args.backend,
-                       scheduler=args.scheduler, progress=not args.no_progress)
+        args.out.mkdir(parents=True, exist_ok=True)
+        checkpoint = args.out / f"{args.experiment}.checkpoint.jsonl"
+        jobs, rows = plan(args), []
+        if args.resume and checkpoint.exists():
+            rows, finished = finished_rows(checkpoint)
+            jobs = [j for j in jobs if (j["method"], j["motion_name"]) not in finished]
+        else:
+            checkpoint.unlink(missing_ok=True)
+        rows += execute(jobs, n_jobs=args.n_jobs, backend=args.backend,
+                        scheduler=args.scheduler, progress=not args.no_progress,
+                        checkpoint=checkpoint)
+        checkpoint.unlink(missing_ok=True)  # the CSV below has every row
     elapsed = perf_counter() - start
     table = write_results(rows, args.experiment, args.out)
     figures = plot_results(rows, args.experiment, args.out, args.quick)

@@ -76,6 +76,35 @@ def test_first_split_resumes_with_the_protocol_split_numbers(lasa_benchmark):
         jobs(3)
 
 
+def test_a_stopped_run_resumes_from_its_checkpoint(lasa_benchmark, tmp_path, monkeypatch):
+    # jobs stand in for fits; the first run stops in its second job
+    ran = []
+
+    def evaluate(experiment, method, estimator, motion_name, splits, **kwargs):
+        if motion_name == "Sine" and not ran.count("stop"):
+            ran.append("stop")
+            raise KeyboardInterrupt
+        ran.append(motion_name)
+        return [{"experiment": experiment, "method": method, "motion": motion_name,
+                 "split": k, "status": "ok", "certified": "True", "test_mse": 1.0 + k,
+                 "test_rdtw": 0.1, "test_rollout_mse": 2.0, "test_final_error": 0.0,
+                 "fit_time": 0.5} for k in splits]
+
+    monkeypatch.setattr(lasa_benchmark, "evaluate", evaluate)
+    args = ["paper", "--quick", "--methods", "LPV-DS", "--motions", "Angle", "Sine",
+            "--out", str(tmp_path), "--no-progress"]
+    with pytest.raises(KeyboardInterrupt):
+        lasa_benchmark.main(args)
+    checkpoint = tmp_path / "paper.checkpoint.jsonl"
+    assert ran == ["Angle", "stop"] and checkpoint.exists()
+    assert lasa_benchmark.main(args + ["--resume"]) == 0
+    assert ran == ["Angle", "stop", "Sine"]  # Angle was not run again
+    rows = list(csv.DictReader(open(tmp_path / "paper.csv")))
+    assert sorted((r["motion"], r["split"]) for r in rows) == [
+        ("Angle", "0"), ("Angle", "1"), ("Sine", "0"), ("Sine", "1")]
+    assert not checkpoint.exists()
+
+
 def test_dask_backend_runs_the_same_jobs(lasa_benchmark, tmp_path):
     pytest.importorskip("dask.distributed")
     assert lasa_benchmark.main(["paper", "--quick", "--methods", "PLYDS",
