@@ -50,7 +50,7 @@ STAGES = {
     "factor": "regression_factor",
     "V-step": "data_lyapunov_starts",
     "build": "build",
-    "reduce": "reduced_field_program",
+    "reduce": "eliminate_coefficients",
     "solve": "_solve_clarabel",
     "verify": "verify_certificate",
     "tube": "corrective_samples",

@@ -10,7 +10,6 @@ from plyds_sklearn._core._loss_factor import (
     leading_factor,
     regression_factor,
     sample_factor,
-    well_conditioned,
 )
 from plyds_sklearn._core._polynomial import evaluate_monomials, monomial_exponents
 
@@ -27,7 +26,8 @@ def test_factor_by_blocks_gives_the_loss_of_every_coefficient(threads, monkeypat
                                   monomial_exponents(2, 0, 5))
     targets = rng.normal(size=(n, 2))
     weights = rng.uniform(0.1, 1.0, size=n) / n
-    R, B, _ = regression_factor(features, targets, weights)
+    R, B, _, whitened = regression_factor(features, targets, weights)
+    assert whitened
 
     def loss(C):
         return 0.5 * weights @ np.sum((features @ C - targets) ** 2, axis=1)
@@ -62,12 +62,9 @@ def test_factor_of_the_highest_degree_serves_every_lower_degree():
 def test_fewer_samples_than_monomials_give_a_singular_square_factor():
     rng = np.random.default_rng(3)
     features = evaluate_monomials(rng.uniform(-1, 1, size=(3, 2)), monomial_exponents(2, 1, 4))
-    R, B, transform = regression_factor(features, rng.normal(size=(3, 2)), np.full(3, 1 / 3))
-    assert R.shape == (14, 14) and B.shape == (14, 2)
-    assert not well_conditioned(R)
+    factor = regression_factor(features, rng.normal(size=(3, 2)), np.full(3, 1 / 3))
+    assert factor.R.shape == (14, 14) and factor.B.shape == (14, 2)
+    assert not factor.whitened
     # the preconditioner falls back to a column scaling
+    transform = factor.transform
     assert np.count_nonzero(transform - np.diag(np.diag(transform))) == 0
-    assert well_conditioned(np.triu(np.ones((4, 4))))
-    singular = np.triu(np.ones((4, 4)))
-    singular[3, 3] = 0.0
-    assert not well_conditioned(singular)

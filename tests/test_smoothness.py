@@ -71,7 +71,7 @@ def test_penalty_folded_into_the_factor_is_the_penalised_least_squares():
     targets = rng.normal(size=(300, 2))
     weights = np.full(300, 1 / 300)
     penalty = np.sqrt(2 * 1e-2) * curvature_factor(exponents, -np.ones(2), np.ones(2))
-    R, B, transform = regression_factor(features, targets, weights, penalty)
+    R, B, transform, _ = regression_factor(features, targets, weights, penalty)
     from_factor = np.linalg.solve(R.T @ R, R.T @ B)
     normal = features.T @ (weights[:, None] * features) + penalty.T @ penalty
     direct = np.linalg.solve(normal, features.T @ (weights[:, None] * targets))

@@ -28,14 +28,18 @@ from scipy import linalg, sparse
 
 from .._base import rms_speed
 from ._conic import ProgramBuilder, solve_conic, triangle_indices, triangle_to_matrix
-from ._loss_factor import leading_factor, regression_factor, well_conditioned
+from ._loss_factor import leading_factor, regression_factor
 from ._lyapunov import (
     lyapunov_data_program,
     lyapunov_margin_program,
     quadratic_lyapunov_gram,
 )
 from ._polynomial import evaluate_monomials, monomial_exponents
-from ._reduced_field import prefer_reduced_program, reduced_field_program
+from ._reduced_field import (
+    eliminate_coefficients,
+    prefer_reduced_program,
+    reduced_field_program,
+)
 from ._smoothness import curvature_factor, smoothing_box
 from ..exceptions import CertificateError
 from ._sos import (
@@ -212,14 +216,14 @@ class _Fitter:
             samples = leading_factor(factored_samples, factored_samples.shape[1] - Z.shape[1],
                                      structure.n_field)
             samples[:, structure.n_field:] *= self.output_scale / self.speed_scale
-        self.R, self.B, self.transform = regression_factor(
+        factor = regression_factor(
             self.features, scaled_targets / self.speed_scale, weights, self.penalty_rows,
             samples=samples,
         )
-        self.eliminate_coefficients = (
-            prefer_reduced_program(structure, lambda1=lambda1, lambda2=lambda2)
-            and well_conditioned(self.R)
-        )
+        self.R, self.B, self.transform = factor.R, factor.B, factor.transform
+        # the elimination inverts R: only where the preconditioner could
+        self.eliminate_coefficients = factor.whitened and prefer_reduced_program(
+            structure, lambda1=lambda1, lambda2=lambda2)
         self.history = []
 
     def _solve(self, builder, step):
@@ -241,16 +245,16 @@ class _Fitter:
         return (value + self.lambda2 * float(np.sum(scaled**2))
                 + self.lambda1 * float(np.sum(np.abs(scaled))))
 
-    def _field_program(self, lyapunov_gram, margin):
+    def _field_program(self, lyapunov_gram, margin, elimination):
         # the f-step's program and the map from its solution to C / speed_scale:
-        # over the Gram matrix alone when that is smaller, else over (C, G)
-        if self.eliminate_coefficients:
+        # over the Gram matrix alone when the coefficients were eliminated,
+        # else over (C, G)
+        if elimination is not None:
             reduced = reduced_field_program(
-                self.structure, lyapunov_gram, self.R, self.B, eps=self.eps,
+                self.structure, elimination, self.R, self.B, eps=self.eps,
                 high_degree_margin=margin, output_scale=self.output_scale,
             )
-            if reduced is not None:
-                return reduced.builder, reduced.coefficients
+            return reduced.builder, reduced.coefficients
         builder = field_program(
             self.structure, lyapunov_gram, self.R, self.B, self.transform,
             eps=self.eps, lambda1=self.lambda1, lambda2=self.lambda2,
@@ -267,8 +271,12 @@ class _Fitter:
         exceeds the small high-degree margin), the step is solved once more
         with a 10 times larger high-degree margin.
         """
+        elimination = None
+        if self.eliminate_coefficients:  # independent of the margin: once per step
+            elimination = eliminate_coefficients(self.structure, lyapunov_gram, self.R, self.B,
+                                                 output_scale=self.output_scale)
         for margin in (HIGH_DEGREE_MARGIN, 10 * HIGH_DEGREE_MARGIN):
-            builder, coefficients = self._field_program(lyapunov_gram, margin)
+            builder, coefficients = self._field_program(lyapunov_gram, margin, elimination)
             solution, record = self._solve(builder, step)
             if not solution.success:
                 record["verified"] = False

@@ -7,13 +7,14 @@ degrees, for a search), :func:`regression_factor` (the curvature prior folded
 in, and the preconditioner of the f-step's variables).
 """
 
+from typing import NamedTuple
+
 import numpy as np
 from joblib import Parallel, delayed
 from scipy import linalg
-from scipy.linalg import lapack
 from threadpoolctl import threadpool_info, threadpool_limits
 
-__all__ = ["leading_factor", "regression_factor", "sample_factor", "well_conditioned"]
+__all__ = ["LossFactor", "leading_factor", "regression_factor", "sample_factor"]
 
 # beyond this condition number of the scaled factor, do not invert it
 _MAX_CONDITION = 1e8
@@ -21,6 +22,27 @@ _MAX_CONDITION = 1e8
 _QR_BLOCK_ROWS = 4096
 # from this many blocks on, they are factored in parallel threads
 _PARALLEL_BLOCKS = 4
+
+
+class LossFactor(NamedTuple):
+    """``1/2 |R C - B|^2`` (+ const) and the f-step's preconditioner.
+
+    Attributes
+    ----------
+    R : ndarray of shape (n_features, n_features)
+        Upper triangular.
+    B : ndarray of shape (n_features, n_outputs)
+    transform : ndarray of shape (n_features, n_features)
+        ``C = transform @ D`` conditions the loss in ``D``.
+    whitened : bool
+        Whether ``transform`` inverts ``R`` (``R`` well conditioned after
+        column equilibration); else it only scales the columns.
+    """
+
+    R: np.ndarray
+    B: np.ndarray
+    transform: np.ndarray
+    whitened: bool
 
 
 def _triangular_factor(block):
@@ -83,7 +105,7 @@ def leading_factor(upper, n_features_total, n_features):
 def regression_factor(features, targets, weights, penalty_rows=None, *, samples=None):
     """Small factor of the weighted least-squares loss, and a preconditioner.
 
-    Returns ``(R, B, transform)`` with ``1/2 sum_s w_s |features_s C - targets_s|^2
+    Returns a :class:`LossFactor` ``(R, B, transform, whitened)`` with ``1/2 sum_s w_s |features_s C - targets_s|^2
     + 1/2 |penalty_rows C|^2 = 1/2 |R C - B|^2 + const`` (a QR of the
     samples' :func:`sample_factor` stacked with the penalty rows; the SDP
     never sees the samples), and ``transform`` such that ``C = transform @ D``
@@ -108,20 +130,10 @@ def regression_factor(features, targets, weights, penalty_rows=None, *, samples=
     column_norm = np.sqrt(np.sum(R**2, axis=0))
     column_scale = 1.0 / np.maximum(column_norm, 1e-300)
     R_scaled = R * column_scale
-    if np.linalg.cond(R_scaled) < _MAX_CONDITION:
+    whitened = bool(np.all(column_norm > 0) and np.linalg.cond(R_scaled) < _MAX_CONDITION)
+    if whitened:
         inverse = linalg.solve_triangular(R_scaled, np.eye(n_features))
         transform = column_scale[:, None] * inverse
     else:  # too few distinct samples for the degree: scale columns only
         transform = np.diag(column_scale)
-    return R, B, transform
-
-
-def well_conditioned(R):
-    """Whether ``R`` (upper triangular) is invertible after column
-    equilibration, by LAPACK's condition estimate (the test of
-    :func:`regression_factor`, without an SVD)."""
-    column_norm = np.sqrt(np.sum(R**2, axis=0))
-    if not np.all(column_norm > 0):
-        return False
-    rcond, info = lapack.dtrcon(R / column_norm, norm="1", uplo="U")
-    return info == 0 and rcond > 1.0 / _MAX_CONDITION
+    return LossFactor(R, B, transform, whitened)

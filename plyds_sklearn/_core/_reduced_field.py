@@ -30,11 +30,39 @@ from scipy.linalg import lapack
 from ._conic import ProgramBuilder, triangle_indices
 from ._sos import HIGH_DEGREE_MARGIN, gram_margins
 
-__all__ = ["ReducedFieldProgram", "prefer_reduced_program", "reduced_field_program"]
+__all__ = ["CoefficientElimination", "ReducedFieldProgram", "eliminate_coefficients",
+           "prefer_reduced_program", "reduced_field_program"]
 
 # below this reciprocal condition number of R1, the equalities are treated as
 # nearly dependent and the full program is solved instead
 _MIN_RCOND = 1e-10
+
+
+@dataclass(frozen=True)
+class CoefficientElimination:
+    """The coefficient matching of one ``Q``, solved for ``Y = R C S``.
+
+    What :func:`reduced_field_program` needs and does not depend on the
+    Gram matrix's margins: computed once per f-step, reused when the step is
+    solved again with a larger margin.
+
+    Attributes
+    ----------
+    gram_weights : ndarray of shape (n_reached, n_gram_tri)
+        ``R1^-T M`` on the reached monomials.
+    projected_target : ndarray of shape (n_reached,)
+        ``Q1^T vec(B)``.
+    basis : ndarray of shape (n_field * n_dims, n_reached)
+        ``Q1``.
+    unreached : sparse matrix
+        Rows of the Gram map at monomials ``grad V . f`` cannot reach (their
+        Gram terms must vanish).
+    """
+
+    gram_weights: np.ndarray
+    projected_target: np.ndarray
+    basis: np.ndarray
+    unreached: object
 
 
 @dataclass(frozen=True)
@@ -60,23 +88,22 @@ def prefer_reduced_program(structure, *, lambda1, lambda2):
     return lambda1 == 0 and lambda2 == 0 and n_coef > structure.n_gram_tri
 
 
-def reduced_field_program(structure, lyapunov_gram, R, B, *, eps,
-                          high_degree_margin=HIGH_DEGREE_MARGIN, output_scale=None):
-    """The f-step for a fixed ``Q`` with ``C`` eliminated (see module docstring).
+def eliminate_coefficients(structure, lyapunov_gram, R, B, *, output_scale=None):
+    """Solve the coefficient matching of a fixed ``Q`` for ``Y`` (module docstring).
 
     Parameters
     ----------
-    structure, lyapunov_gram, R, B, eps, high_degree_margin, output_scale
+    structure, lyapunov_gram, R, B, output_scale
         As for :func:`~._certified_fit.field_program`; ``R`` must be
-        invertible (no transform is needed: the program never sees ``C``).
+        invertible.
 
     Returns
     -------
-    program : ReducedFieldProgram or None
-        ``None`` when the coefficient-matching equalities are nearly
-        dependent for this ``Q`` (the full program handles that case).
+    elimination : CoefficientElimination or None
+        ``None`` when the equalities are nearly dependent for this ``Q``
+        (the full program handles that case).
     """
-    n_dims, n_field = structure.n_dims, structure.n_field
+    n_dims = structure.n_dims
     output_scale = np.ones(n_dims) if output_scale is None else np.asarray(output_scale)
     rows, cols = triangle_indices(lyapunov_gram.shape[0])
     derivative = structure.derivative_map_for_lyapunov(lyapunov_gram[rows, cols]).tocsc()
@@ -94,16 +121,43 @@ def reduced_field_program(structure, lyapunov_gram, R, B, *, eps,
     if info != 0 or rcond < _MIN_RCOND:
         return None
     gram_map = structure.gram_map
-    W = linalg.solve_triangular(R1, gram_map[reached].toarray(), trans="T")
-    projected_target = Q1.T @ B.ravel()
+    unreached = gram_map[~reached]
+    return CoefficientElimination(
+        gram_weights=linalg.solve_triangular(R1, gram_map[reached].toarray(), trans="T"),
+        projected_target=Q1.T @ B.ravel(),
+        basis=Q1,
+        unreached=unreached[unreached.getnnz(axis=1) > 0],
+    )
+
+
+def reduced_field_program(structure, elimination, R, B, *, eps,
+                          high_degree_margin=HIGH_DEGREE_MARGIN, output_scale=None):
+    """The f-step for a fixed ``Q`` with ``C`` eliminated (see module docstring).
+
+    Parameters
+    ----------
+    structure : DecreaseStructure
+    elimination : CoefficientElimination
+        From :func:`eliminate_coefficients` for the same ``Q``, ``R``, ``B``
+        and ``output_scale``.
+    R, B, eps, high_degree_margin, output_scale
+        As for :func:`~._certified_fit.field_program` (no transform is
+        needed: the program never sees ``C``).
+
+    Returns
+    -------
+    program : ReducedFieldProgram
+    """
+    n_dims, n_field = structure.n_dims, structure.n_field
+    output_scale = np.ones(n_dims) if output_scale is None else np.asarray(output_scale)
+    W, target, Q1 = elimination.gram_weights, elimination.projected_target, elimination.basis
 
     builder = ProgramBuilder()
     builder.add_variables("gram", structure.n_gram_tri)
-    builder.add_least_squares({"gram": W}, -projected_target)
-    unreached = gram_map[~reached]
-    unreached = unreached[unreached.getnnz(axis=1) > 0]
-    if unreached.shape[0]:
-        builder.add_equality({"gram": unreached}, np.zeros(unreached.shape[0]))
+    builder.add_least_squares({"gram": W}, -target)
+    if elimination.unreached.shape[0]:
+        builder.add_equality({"gram": elimination.unreached},
+                             np.zeros(elimination.unreached.shape[0]))
     builder.add_psd_triangle(
         "gram", structure.gram_exponents.shape[0],
         shift=gram_margins(structure.gram_exponents, eps, high_degree_margin),
@@ -111,7 +165,7 @@ def reduced_field_program(structure, lyapunov_gram, R, B, *, eps,
 
     def coefficients(x):
         g = builder.block(x, "gram")
-        Y = (B.ravel() - Q1 @ (W @ g + projected_target)).reshape(n_field, n_dims)
+        Y = (B.ravel() - Q1 @ (W @ g + target)).reshape(n_field, n_dims)
         return linalg.solve_triangular(R, Y / output_scale)
 
     return ReducedFieldProgram(builder=builder, coefficients=coefficients)

@@ -69,7 +69,7 @@ def fit_lpvds(Z, Zdot, weights, activations, lyapunov_matrix, *, eps=1e-2,
     n_components = activations.shape[1]
     # features h_k(z) z_j, one coefficient per (k, j) and output i
     features = (activations[:, :, None] * Z[:, None, :]).reshape(n_samples, -1)
-    R, B, transform = regression_factor(features, Zdot, weights)
+    R, B, transform, _ = regression_factor(features, Zdot, weights)
     n_coef = features.shape[1] * n_dims
     to_coef = sparse.kron(sparse.csr_matrix(transform), sparse.identity(n_dims))
     rows, _ = triangle_indices(n_dims)
