@@ -54,6 +54,14 @@ CONFIGS = {
     "search_trim": [{"search": {"scoring": "rollout_mse", "trim_starts": [0.02, 0.05, 0.1],
                                 "smoothings": [1e-6]}},
                     {"search": {"scoring": "rollout_mse", "trim_starts": [0.02, 0.05, 0.1]}}],
+    # the same search reaching the longer trims that suit demonstrations that
+    # linger at rest (pick-and-place: results/tune_trim_start.md, 0.1-0.2 best)
+    "search_trim_wide": [{"search": {"scoring": "rollout_mse",
+                                     "trim_starts": [0.02, 0.05, 0.1, 0.2],
+                                     "smoothings": [1e-6]}},
+                         {"search": {"scoring": "rollout_mse",
+                                     "trim_starts": [0.05, 0.1, 0.2, 0.3],
+                                     "smoothings": [1e-6]}}],
     "default": [{}],
 }
 
