@@ -250,10 +250,8 @@ class _Fitter:
         # over the Gram matrix alone when the coefficients were eliminated,
         # else over (C, G)
         if elimination is not None:
-            reduced = reduced_field_program(
-                self.structure, elimination, self.R, self.B, eps=self.eps,
-                high_degree_margin=margin, output_scale=self.output_scale,
-            )
+            reduced = reduced_field_program(self.structure, elimination, eps=self.eps,
+                                            high_degree_margin=margin)
             return reduced.builder, reduced.coefficients
         builder = field_program(
             self.structure, lyapunov_gram, self.R, self.B, self.transform,

@@ -105,8 +105,9 @@ def leading_factor(upper, n_features_total, n_features):
 def regression_factor(features, targets, weights, penalty_rows=None, *, samples=None):
     """Small factor of the weighted least-squares loss, and a preconditioner.
 
-    Returns a :class:`LossFactor` ``(R, B, transform, whitened)`` with ``1/2 sum_s w_s |features_s C - targets_s|^2
-    + 1/2 |penalty_rows C|^2 = 1/2 |R C - B|^2 + const`` (a QR of the
+    Returns a :class:`LossFactor` ``(R, B, transform, whitened)`` with
+    ``1/2 sum_s w_s |features_s C - targets_s|^2 + 1/2 |penalty_rows C|^2
+    = 1/2 |R C - B|^2 + const`` (a QR of the
     samples' :func:`sample_factor` stacked with the penalty rows; the SDP
     never sees the samples), and ``transform`` such that ``C = transform @ D``
     makes the loss ``1/2 |R transform D - B|^2`` well conditioned: it is

@@ -57,12 +57,23 @@ class CoefficientElimination:
     unreached : sparse matrix
         Rows of the Gram map at monomials ``grad V . f`` cannot reach (their
         Gram terms must vanish).
+    R, B : ndarray
+        The loss factor the elimination was computed for.
+    output_scale : ndarray of shape (n_dims,)
     """
 
     gram_weights: np.ndarray
     projected_target: np.ndarray
     basis: np.ndarray
     unreached: object
+    R: np.ndarray
+    B: np.ndarray
+    output_scale: np.ndarray
+
+    def coefficients(self, g):
+        """``C`` (shape ``(n_field, n_dims)``) of the best ``Y`` for Gram entries ``g``."""
+        Y = self.B.ravel() - self.basis @ (self.gram_weights @ g + self.projected_target)
+        return linalg.solve_triangular(self.R, Y.reshape(self.B.shape) / self.output_scale)
 
 
 @dataclass(frozen=True)
@@ -127,34 +138,30 @@ def eliminate_coefficients(structure, lyapunov_gram, R, B, *, output_scale=None)
         projected_target=Q1.T @ B.ravel(),
         basis=Q1,
         unreached=unreached[unreached.getnnz(axis=1) > 0],
+        R=R, B=B, output_scale=output_scale,
     )
 
 
-def reduced_field_program(structure, elimination, R, B, *, eps,
-                          high_degree_margin=HIGH_DEGREE_MARGIN, output_scale=None):
+def reduced_field_program(structure, elimination, *, eps,
+                          high_degree_margin=HIGH_DEGREE_MARGIN):
     """The f-step for a fixed ``Q`` with ``C`` eliminated (see module docstring).
 
     Parameters
     ----------
     structure : DecreaseStructure
     elimination : CoefficientElimination
-        From :func:`eliminate_coefficients` for the same ``Q``, ``R``, ``B``
-        and ``output_scale``.
-    R, B, eps, high_degree_margin, output_scale
-        As for :func:`~._certified_fit.field_program` (no transform is
-        needed: the program never sees ``C``).
+        From :func:`eliminate_coefficients` for that ``Q``.
+    eps, high_degree_margin
+        As for :func:`~._certified_fit.field_program`.
 
     Returns
     -------
     program : ReducedFieldProgram
     """
-    n_dims, n_field = structure.n_dims, structure.n_field
-    output_scale = np.ones(n_dims) if output_scale is None else np.asarray(output_scale)
-    W, target, Q1 = elimination.gram_weights, elimination.projected_target, elimination.basis
-
     builder = ProgramBuilder()
     builder.add_variables("gram", structure.n_gram_tri)
-    builder.add_least_squares({"gram": W}, -target)
+    builder.add_least_squares({"gram": elimination.gram_weights},
+                              -elimination.projected_target)
     if elimination.unreached.shape[0]:
         builder.add_equality({"gram": elimination.unreached},
                              np.zeros(elimination.unreached.shape[0]))
@@ -162,10 +169,7 @@ def reduced_field_program(structure, elimination, R, B, *, eps,
         "gram", structure.gram_exponents.shape[0],
         shift=gram_margins(structure.gram_exponents, eps, high_degree_margin),
     )
-
-    def coefficients(x):
-        g = builder.block(x, "gram")
-        Y = (B.ravel() - Q1 @ (W @ g + target)).reshape(n_field, n_dims)
-        return linalg.solve_triangular(R, Y / output_scale)
-
-    return ReducedFieldProgram(builder=builder, coefficients=coefficients)
+    return ReducedFieldProgram(
+        builder=builder,
+        coefficients=lambda x: elimination.coefficients(builder.block(x, "gram")),
+    )
