@@ -16,7 +16,8 @@ Prints, in one run on this machine (medians of ``--repeats`` runs):
    default one (:func:`~plyds_sklearn._core._conic.default_direct_solve_method`,
    faer where Clarabel has it), on LASA Angle at the defaults and on 7-D at
    alpha=2;
-3. ``PolynomialDSRegressorCV()`` (default grid) against one
+3. ``PolynomialDSRegressorCV()`` (default grid; folds scored from
+   unconstrained fits, then with ``fold_fits="certified"``) against one
    ``LPVDSRegressor`` fit on the same data;
 4. a rollout of 10 000 starts x 1000 steps of a 2-D alpha=3 field.
 
@@ -178,14 +179,17 @@ def main(argv=None):
     train = angle.groups < 5
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        search = PolynomialDSRegressorCV()
-        cv_time = median_time(lambda: search.fit(X[train], y[train],
-                                                 groups=angle.groups[train]), 1)
         lpvds = LPVDSRegressor(random_state=0)
         lpv_time = median_time(lambda: lpvds.fit(X[train], y[train]), repeats)
-    print(f"\nPolynomialDSRegressorCV() on Angle (5 demos): {cv_time:.2f} s, "
-          f"{len(search.cv_results_['params'])} candidates x {search.n_splits_} folds; "
-          f"one LPV-DS fit {lpv_time:.2f} s: ratio {cv_time / lpv_time:.2f} (target <= 1)")
+        print()
+        for fold_fits in ("auto", "certified"):
+            search = PolynomialDSRegressorCV(fold_fits=fold_fits)
+            cv_time = median_time(lambda: search.fit(X[train], y[train],
+                                                     groups=angle.groups[train]), repeats)
+            print(f"PolynomialDSRegressorCV(fold_fits={fold_fits!r}) on Angle (5 demos): "
+                  f"{cv_time:.2f} s, {len(search.cv_results_['params'])} candidates x "
+                  f"{search.n_splits_} folds; one LPV-DS fit {lpv_time:.2f} s: "
+                  f"ratio {cv_time / lpv_time:.2f} (target <= 1)")
 
     # rollout of 10 000 starts x 1000 steps
     model = PolynomialDSRegressor(alpha=3, beta=1).fit(X, y)

@@ -10,7 +10,12 @@ from sklearn.base import clone
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import check_scoring
 
-from ._core._certified_fit import data_lyapunov_starts, fit_certified_field
+from ._core._certified_fit import (
+    data_lyapunov_starts,
+    field_loss,
+    fit_certified_field,
+    unconstrained_coefficients,
+)
 from ._core._loss_factor import sample_factor
 from ._core._conic import check_solver
 from ._core._folds import demonstration_folds, demonstration_groups, sampling_time
@@ -41,20 +46,20 @@ class _FoldData:
     """What every candidate of one fold with one tube width and start trim shares: the
     training data with its corrective samples, the monomial features of the
     highest degree (lower degrees are its first columns), their factor with
-    the velocities (:func:`~._core._loss_factor.sample_factor`) and the data
-    V-steps of each beta (they depend on neither the field's degree nor the
-    smoothing)."""
+    the velocities (:func:`~._core._loss_factor.sample_factor`) and, for
+    certified fold fits, the data V-steps of each beta (they depend on
+    neither the field's degree nor the smoothing)."""
 
-    def __init__(self, base, demos, candidates):
+    def __init__(self, base, demos, candidates, certified):
         self.Z, self.Zdot, self.weights = base._training_data(*demos)
+        self.weights = self.weights / self.weights.sum()
         max_alpha = max(c["alpha"] for c in candidates)
         self.features = evaluate_monomials(
             self.Z, monomial_exponents(self.Z.shape[1], 1, 2 * max_alpha)
         )
-        self.factored_samples = sample_factor(self.features, self.Zdot,
-                                              self.weights / self.weights.sum())
+        self.factored_samples = sample_factor(self.features, self.Zdot, self.weights)
         self.starts = {}
-        if base.lyapunov == "learned":
+        if certified and base.lyapunov == "learned":
             for beta in {c["beta"] for c in candidates}:
                 self.starts[beta] = data_lyapunov_starts(
                     self.Z, self.Zdot, self.weights, beta=beta, eps=base.eps,
@@ -62,12 +67,37 @@ class _FoldData:
                 )[0]
 
 
-def _fold_scores(base, candidates, X, y, sample_weight, train, test, scorer):
+def _fit_candidate(model, params, data, demos, certified):
+    """Fit one candidate on a fold's shared data; return whether it is certified
+    (None for an unconstrained fit)."""
+    if not certified:
+        # the same objective without the decrease condition: one small
+        # least-squares solve; stands in for the certified fit when scoring
+        exponents = monomial_exponents(data.Z.shape[1], 1, 2 * params["alpha"])
+        loss = field_loss(data.Z, data.Zdot, data.weights, exponents,
+                          output_scale=model._axis_ratio(), smoothing=params["smoothing"],
+                          features=data.features, factored_samples=data.factored_samples)
+        model.coef_, model.field_exponents_ = unconstrained_coefficients(loss), exponents
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        result = fit_certified_field(
+            data.Z, data.Zdot, sample_weight=data.weights, features=data.features,
+            factored_samples=data.factored_samples,
+            lyapunov_starts=data.starts.get(params["beta"]),
+            **model._core_options(params["alpha"], params["beta"], params["smoothing"]),
+        )
+        model._store_fit(result, params["smoothing"], demos)
+    return bool(result.certificate.verified)
+
+
+def _fold_scores(base, candidates, X, y, sample_weight, train, test, scorer, certified):
     """Fit every candidate on one fold's training demonstrations and score it
-    on the held-out ones (NaN where the fit could not be certified)."""
+    on the held-out ones (NaN where a certified fit could not be certified;
+    the certified flags are NaN for unconstrained fits)."""
     sw = None if sample_weight is None else sample_weight[train]
     X_train, y_train, X_test, y_test = X[train], y[train], X[test], y[test]
-    scores, times, certified = [], [], []
+    scores, times, verified = [], [], []
     shared = {}
     for params in candidates:
         model = clone(base).set_params(**params)
@@ -76,27 +106,16 @@ def _fold_scores(base, candidates, X, y, sample_weight, train, test, scorer):
         key = (params["tube_width"], params["trim_start"])
         if key not in shared:
             same = [c for c in candidates if (c["tube_width"], c["trim_start"]) == key]
-            shared[key] = _FoldData(model, demos, same)
-        data = shared[key]
+            shared[key] = _FoldData(model, demos, same, certified)
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", ConvergenceWarning)
-                result = fit_certified_field(
-                    data.Z, data.Zdot, sample_weight=data.weights, features=data.features,
-                    factored_samples=data.factored_samples,
-                    lyapunov_starts=data.starts.get(params["beta"]),
-                    **model._core_options(params["alpha"], params["beta"],
-                                          params["smoothing"]),
-                )
-                model._store_fit(result, params["smoothing"], demos)
+            flag = _fit_candidate(model, params, shared[key], demos, certified)
             score = float(scorer(model, X_test, y_test))
-            certified.append(bool(result.certificate.verified))
         except CertificateError:
-            score = np.nan
-            certified.append(False)
+            flag, score = False, np.nan
         times.append(perf_counter() - start)
         scores.append(score)
-    return np.array(scores), np.array(times), np.array(certified)
+        verified.append(np.nan if flag is None else float(flag))
+    return np.array(scores), np.array(times), np.array(verified)
 
 
 class PolynomialDSRegressorCV(PolynomialDSRegressor):
@@ -109,7 +128,8 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     :class:`PolynomialDSRegressor` with the best one on all the data. The
     fitted estimator is a :class:`PolynomialDSRegressor` (``predict``,
     ``rollout``, ``certificate_``, ``lyapunov_value``, ...), certified like
-    any other fit; every fold's fit is certified too.
+    any other fit (by default the folds' candidates are scored from the same
+    objective without the stability constraint, see ``fold_fits``).
 
     Parameters
     ----------
@@ -153,6 +173,18 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         is cut into to serve as folds.
     n_jobs : int, default=None
         Folds fitted in parallel by joblib (``None``: one, ``-1``: all cores).
+    fold_fits : {"auto", "certified", "unconstrained"}, default="auto"
+        How each fold's candidates are fitted to be scored. ``"certified"``:
+        the full certified fit, as on all the data (every fold's field is
+        proven stable; one certified fit per candidate and fold).
+        ``"unconstrained"``: the minimiser of the same objective (data term,
+        curvature prior, lead-in and corrective samples) without the
+        decrease condition, a least-squares solve on the fold's factor; on
+        the tuning data the two score held-out velocities alike (see Notes),
+        and the search then costs little more than the refit. Velocity
+        scorings only. ``"auto"``: ``"unconstrained"`` for the default
+        ``scoring=None``, else ``"certified"``. The refit on all the data is
+        certified in every case.
     lyapunov, attractor, lambda1, lambda2, tube_gain, lead_in, eps, max_iter, tol, solver, solver_options, on_uncertified
         As in :class:`PolynomialDSRegressor`, for every fit.
 
@@ -160,6 +192,10 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     ----------
     alpha_, beta_, tube_width_, trim_start_, smoothing_ : int, int, float, float, float
         The chosen hyperparameters (of the refit on all data).
+    best_index_ : int
+        Index in ``cv_results_["params"]`` of the chosen combination: the
+        best-scored one, or with unconstrained fold fits the best-scored one
+        whose refit certified (a warning says when that was not the first).
     best_score_ : float
         Mean held-out score of the chosen combination.
     cv_results_ : dict of ndarray
@@ -168,8 +204,8 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         ``param_trim_start``, ``param_smoothing``,
         ``split{k}_test_score``, ``mean_test_score``, ``std_test_score``,
         ``rank_test_score``, ``mean_fit_time`` and ``certified_fraction``
-        (folds whose fit verified). A fit that could not be certified scores
-        NaN and ranks last.
+        (folds whose fit verified; NaN for unconstrained fold fits). A fit
+        that could not be certified scores NaN and ranks last.
     n_splits_ : int
         Number of folds.
     single_demonstration_ : bool
@@ -197,6 +233,16 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     ``f`` nor the smoothing. Every candidate starts from those same two
     V-steps, so the candidates are compared on equal terms.
 
+    With ``fold_fits="unconstrained"`` (the default for velocity scores) a
+    fold's candidate is the minimiser of the certified fit's objective
+    without the decrease condition (:func:`~._core._certified_fit.unconstrained_coefficients`):
+    the certificate costs little held-out accuracy where the data are, so
+    the two rank the candidates alike. On the 72 three-demonstration tuning
+    folds of ``benchmarks/tune_cv_folds.py`` they chose the same candidate
+    on 60; the refits' held-out velocity MSE was 0.510 of LPV-DS's against
+    0.513 with certified fold fits, at about a seventh of the search's cost
+    (``benchmarks/results/tune_cv_folds.md``).
+
     Examples
     --------
     >>> from plyds_sklearn import PolynomialDSRegressorCV
@@ -222,6 +268,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         "scoring": [str, callable, None],
         "n_blocks": [Interval(Integral, 2, None, closed="left")],
         "n_jobs": [Integral, None],
+        "fold_fits": [StrOptions({"auto", "certified", "unconstrained"})],
     }
 
     def __init__(
@@ -236,6 +283,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         scoring=None,
         n_blocks=5,
         n_jobs=None,
+        fold_fits="auto",
         lyapunov="learned",
         attractor=None,
         lambda1=0.0,
@@ -258,6 +306,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.scoring = scoring
         self.n_blocks = n_blocks
         self.n_jobs = n_jobs
+        self.fold_fits = fold_fits
         self.lyapunov = lyapunov
         self.attractor = attractor
         self.lambda1 = lambda1
@@ -345,10 +394,11 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         )
         folds = demonstration_folds(X, y, labels, self.cv)
         scorer = self._scorer(X, y, labels)
+        certified_folds = self._certified_folds()
         base = self._base_estimator()
         results = Parallel(n_jobs=self.n_jobs)(
             delayed(_fold_scores)(base, candidates, X, y, sample_weight, train, test,
-                                  scorer)
+                                  scorer, certified_folds)
             for train, test in folds
         )
         scores = np.column_stack([r[0] for r in results])  # (n_candidates, n_splits)
@@ -362,19 +412,44 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
                 "no combination of alphas, betas and smoothings gave certified fits "
                 "on every fold; try smaller alphas or beta=1."
             )
-        best = int(np.nanargmax(mean))
-        self.best_score_ = float(mean[best])
-        params = candidates[best]
+        demos = self._normalise(X, y, sample_weight)
+        # best first; with unconstrained fold fits the best may not certify on
+        # all the data, and the next is refitted instead
+        ranked = [int(k) for k in np.argsort(self.cv_results_["rank_test_score"])
+                  if np.isfinite(mean[k])]
+        for attempt, index in enumerate(ranked if not certified_folds else ranked[:1]):
+            params = candidates[index]
+            Z, Zdot, weights = self._training_data(*demos, tube_width=params["tube_width"],
+                                                   trim_start=params["trim_start"])
+            result = fit_certified_field(
+                Z, Zdot, sample_weight=weights,
+                **self._core_options(params["alpha"], params["beta"], params["smoothing"]),
+            )
+            if result.certificate.verified:
+                break
+        if attempt > 0 and result.certificate.verified:
+            warnings.warn(
+                f"the best-scored {attempt} candidate(s) could not be certified on all "
+                f"the data; refitted the next best, {params}.", UserWarning, stacklevel=2,
+            )
+        self.best_index_ = index
+        self.best_score_ = float(mean[index])
         self.tube_width_ = params["tube_width"]
         self.trim_start_ = params["trim_start"]
-        demos = self._normalise(X, y, sample_weight)
-        Z, Zdot, weights = self._training_data(*demos, tube_width=self.tube_width_,
-                                               trim_start=self.trim_start_)
-        result = fit_certified_field(
-            Z, Zdot, sample_weight=weights,
-            **self._core_options(params["alpha"], params["beta"], params["smoothing"]),
-        )
         return self._store_fit(result, params["smoothing"], demos)
+
+    def _certified_folds(self):
+        """Whether the folds' candidates are certified fits (see ``fold_fits``)."""
+        rollout = isinstance(self.scoring, str) and self.scoring in ("rollout", "rollout_mse")
+        if self.fold_fits == "unconstrained" and rollout:
+            raise ValueError(
+                f"fold_fits='unconstrained' scores fields that may be unstable; "
+                f"scoring={self.scoring!r} rolls them out: use fold_fits='certified' "
+                "or 'auto'."
+            )
+        if self.fold_fits == "auto":
+            return self.scoring is not None
+        return self.fold_fits == "certified"
 
 
 def _cv_results(candidates, scores, times, certified):

@@ -68,3 +68,43 @@ def test_fewer_samples_than_monomials_give_a_singular_square_factor():
     # the preconditioner falls back to a column scaling
     transform = factor.transform
     assert np.count_nonzero(transform - np.diag(np.diag(transform))) == 0
+
+
+def test_unconstrained_field_minimises_the_objective_a_certified_field_is_held_to():
+    # field_loss folds the weighted samples and the curvature prior into one
+    # factor; its unconstrained minimiser is the weighted ridge-like least
+    # squares of the stacked rows, and no certified field does better on it
+    from plyds_sklearn._core._certified_fit import (
+        field_loss,
+        fit_certified_field,
+        unconstrained_coefficients,
+    )
+    from plyds_sklearn._core._smoothness import curvature_factor, smoothing_box
+
+    rng = np.random.default_rng(3)
+    Z = rng.uniform(-1, 1, size=(400, 2))
+    Zdot = -Z + 0.3 * np.c_[Z[:, 1] ** 2, -Z[:, 0] * Z[:, 1]] + 0.01 * rng.normal(size=Z.shape)
+    weights = rng.uniform(0.5, 1.0, size=len(Z))
+    weights /= weights.sum()
+    output_scale, smoothing = np.array([1.0, 0.5]), 1e-4
+    exponents = monomial_exponents(2, 1, 4)
+    loss = field_loss(Z, Zdot, weights, exponents, output_scale=output_scale,
+                      smoothing=smoothing)
+    coef = unconstrained_coefficients(loss)
+
+    features = evaluate_monomials(Z, exponents)
+    penalty = np.sqrt(2 * smoothing) * curvature_factor(exponents, *smoothing_box(Z))
+    rows = np.vstack([np.sqrt(weights)[:, None] * features, penalty])
+    targets = np.vstack([np.sqrt(weights)[:, None] * Zdot * output_scale / loss.speed_scale,
+                         np.zeros((len(penalty), 2))])
+    expected = np.linalg.lstsq(rows, targets, rcond=None)[0] * loss.speed_scale / output_scale
+    assert_allclose(coef, expected, rtol=1e-8, atol=1e-10 * np.abs(expected).max())
+
+    def objective(c):
+        return 0.5 * np.sum((loss.factor.R @ (c / loss.speed_scale * output_scale)
+                             - loss.factor.B) ** 2)
+
+    certified = fit_certified_field(Z, Zdot, alpha=2, beta=1, sample_weight=weights,
+                                    output_scale=output_scale, smoothing=smoothing)
+    assert certified.certificate.verified
+    assert objective(coef) <= objective(certified.coef)

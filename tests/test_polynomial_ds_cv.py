@@ -20,7 +20,8 @@ def sine(lasa):
 def test_scores_every_candidate_on_held_out_demonstrations(sine):
     X, y, groups = sine
     train = groups < 5
-    model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1], cv=5)
+    model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1], cv=5,
+                                    fold_fits="certified")
     model.fit(X[train], y[train], groups=groups[train])
     results = model.cv_results_
     assert len(results["params"]) == 4 and model.n_splits_ == 5
@@ -28,6 +29,7 @@ def test_scores_every_candidate_on_held_out_demonstrations(sine):
     assert_allclose(results["certified_fraction"], 1.0)
     best = int(np.argmin(results["rank_test_score"]))
     assert results["rank_test_score"][best] == 1
+    assert model.best_index_ == best
     assert (model.alpha_, model.smoothing_) == (results["param_alpha"][best],
                                                  results["param_smoothing"][best])
     assert model.best_score_ == pytest.approx(results["mean_test_score"][best])
@@ -48,6 +50,57 @@ def test_scores_every_candidate_on_held_out_demonstrations(sine):
                     atol=1e-4 * np.sqrt(speed2))
     paths = model.rollout(X[~train][:1], dt=0.01, n_steps=2000)
     assert np.linalg.norm(paths[0, -1]) < 0.5
+
+
+def test_unconstrained_fold_fits_score_like_certified_ones(sine):
+    # the default search scores each fold's candidates from the same objective
+    # without the decrease condition; the refit alone is certified
+    X, y, groups = sine
+    train = groups < 5
+    grid = dict(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1], cv=5)
+    fast = PolynomialDSRegressorCV(**grid).fit(X[train], y[train], groups=groups[train])
+    full = PolynomialDSRegressorCV(**grid, fold_fits="certified").fit(
+        X[train], y[train], groups=groups[train])
+    assert np.all(np.isnan(fast.cv_results_["certified_fraction"]))
+    assert_allclose(fast.cv_results_["mean_test_score"], full.cv_results_["mean_test_score"],
+                    rtol=0.05)
+    assert fast.certificate_.verified
+    params = fast.cv_results_["params"][fast.best_index_]
+    assert (fast.alpha_, fast.smoothing_) == (params["alpha"], params["smoothing"])
+
+
+def test_the_next_candidate_is_refitted_when_the_best_does_not_certify(sine, monkeypatch):
+    import dataclasses
+
+    from plyds_sklearn import _polynomial_ds_cv
+
+    X, y, groups = sine
+    fit = _polynomial_ds_cv.fit_certified_field
+    calls = []
+
+    def first_uncertified(*args, **kwargs):
+        result = fit(*args, **kwargs)
+        calls.append(kwargs["smoothing"])
+        if len(calls) == 1:
+            return dataclasses.replace(result, certificate=dataclasses.replace(
+                result.certificate, verified=False))
+        return result
+
+    monkeypatch.setattr(_polynomial_ds_cv, "fit_certified_field", first_uncertified)
+    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-6, 1e-4], betas=[1], cv=3)
+    with pytest.warns(UserWarning, match="could not be certified on all the data"):
+        model.fit(X[groups < 3], y[groups < 3], groups=groups[groups < 3])
+    ranks = model.cv_results_["rank_test_score"]
+    assert ranks[model.best_index_] == 2 and len(calls) == 2
+    assert model.certificate_.verified and model.smoothing_ == calls[1]
+
+
+def test_unconstrained_fold_fits_refuse_rollout_scoring(sine):
+    X, y, groups = sine
+    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5], betas=[1],
+                                    scoring="rollout", fold_fits="unconstrained")
+    with pytest.raises(ValueError, match="fold_fits='unconstrained'.*rolls them out"):
+        model.fit(X, y, groups=groups)
 
 
 def test_demonstrations_found_without_groups(sine):

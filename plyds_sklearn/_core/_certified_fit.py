@@ -22,13 +22,14 @@ its solve, whatever the solver's status, and only verified pairs are kept.
 """
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from scipy import linalg, sparse
 
 from .._base import rms_speed
 from ._conic import ProgramBuilder, solve_conic, triangle_indices, triangle_to_matrix
-from ._loss_factor import leading_factor, regression_factor
+from ._loss_factor import LossFactor, leading_factor, regression_factor
 from ._lyapunov import (
     lyapunov_data_program,
     lyapunov_margin_program,
@@ -51,9 +52,12 @@ from ._sos import (
 
 __all__ = [
     "CertifiedField",
+    "FieldLoss",
     "data_lyapunov_starts",
+    "field_loss",
     "field_program",
     "fit_certified_field",
+    "unconstrained_coefficients",
 ]
 
 @dataclass(frozen=True)
@@ -188,6 +192,69 @@ def _remove_top_degree(structure, lyapunov_gram, coef):
     return (c - correction).reshape(coef.shape)
 
 
+class FieldLoss(NamedTuple):
+    """The f-step's objective for one data set, factored (:func:`field_loss`).
+
+    Attributes
+    ----------
+    features : ndarray of shape (n_samples, n_field)
+        The field's monomials at the samples.
+    output_scale : ndarray of shape (n_dims,)
+    speed_scale : float
+        The f-step solves for ``coef / speed_scale`` (RMS demonstrated speed).
+    penalty_rows : ndarray of shape (n_rows, n_field) or None
+        Factor of the curvature prior on ``coef / speed_scale * output_scale``.
+    factor : LossFactor
+        ``1/2 |R W - B|^2``, ``W = coef / speed_scale * output_scale``, the
+        data term and the prior together.
+    """
+
+    features: np.ndarray
+    output_scale: np.ndarray
+    speed_scale: float
+    penalty_rows: object
+    factor: LossFactor
+
+
+def field_loss(Z, Zdot, weights, field_exponents, *, output_scale=None, smoothing=0.0,
+               box=None, features=None, factored_samples=None):
+    """The f-step's least-squares objective, factored once (see :class:`FieldLoss`).
+
+    ``weights`` sum to one; ``box`` is the curvature prior's region
+    (``None``: :func:`~._smoothness.smoothing_box` of ``Z``); ``features`` and
+    ``factored_samples`` are those of a search at this or a higher degree
+    (see :func:`fit_certified_field`).
+    """
+    n_field = field_exponents.shape[0]
+    output_scale = (np.ones(Z.shape[1]) if output_scale is None
+                    else np.asarray(output_scale, dtype=float))
+    features = (evaluate_monomials(Z, field_exponents) if features is None
+                else features[:, :n_field])
+    # solve for f / speed_scale so that eps and the penalties are relative
+    scaled_targets = Zdot * output_scale
+    speed_scale = rms_speed(scaled_targets, weights)
+    penalty_rows = None
+    if smoothing > 0:
+        lower, upper = smoothing_box(Z) if box is None else box
+        penalty_rows = np.sqrt(2.0 * smoothing) * curvature_factor(field_exponents, lower, upper)
+    samples = None
+    if factored_samples is not None:  # of (features at some degree, Zdot)
+        samples = leading_factor(factored_samples, factored_samples.shape[1] - Z.shape[1],
+                                 n_field)
+        samples[:, n_field:] *= output_scale / speed_scale
+    factor = regression_factor(features, scaled_targets / speed_scale, weights, penalty_rows,
+                               samples=samples)
+    return FieldLoss(features, output_scale, speed_scale, penalty_rows, factor)
+
+
+def unconstrained_coefficients(loss):
+    """The minimiser of a :class:`FieldLoss` without the decrease condition:
+    the field the same data and prior give when stability is not asked for
+    (a least-squares solve on the small factor)."""
+    scaled = linalg.lstsq(loss.factor.R, loss.factor.B, check_finite=False)[0]
+    return scaled * loss.speed_scale / loss.output_scale
+
+
 class _Fitter:
     """State of one call of :func:`fit_certified_field`."""
 
@@ -195,31 +262,15 @@ class _Fitter:
                  solver_options, output_scale=None, smoothing=0.0, box=None,
                  features=None, factored_samples=None):
         self.Z, self.Zdot, self.weights = Z, Zdot, weights
-        self.output_scale = (np.ones(Z.shape[1]) if output_scale is None
-                             else np.asarray(output_scale, dtype=float))
         self.structure = structure
         self.eps, self.lambda1, self.lambda2 = eps, lambda1, lambda2
         self.solver, self.solver_options = solver, solver_options
-        self.features = (evaluate_monomials(Z, structure.field_exponents)
-                         if features is None else features[:, :structure.n_field])
-        # solve for f / speed_scale so that eps and the penalties are relative
-        scaled_targets = Zdot * self.output_scale
-        self.speed_scale = rms_speed(scaled_targets, weights)
-        self.penalty_rows = None
-        if smoothing > 0:
-            lower, upper = smoothing_box(Z) if box is None else box
-            self.penalty_rows = np.sqrt(2.0 * smoothing) * curvature_factor(
-                structure.field_exponents, lower, upper
-            )
-        samples = None
-        if factored_samples is not None:  # of (features at some degree, Zdot)
-            samples = leading_factor(factored_samples, factored_samples.shape[1] - Z.shape[1],
-                                     structure.n_field)
-            samples[:, structure.n_field:] *= self.output_scale / self.speed_scale
-        factor = regression_factor(
-            self.features, scaled_targets / self.speed_scale, weights, self.penalty_rows,
-            samples=samples,
-        )
+        loss = field_loss(Z, Zdot, weights, structure.field_exponents,
+                          output_scale=output_scale, smoothing=smoothing, box=box,
+                          features=features, factored_samples=factored_samples)
+        self.features, self.output_scale = loss.features, loss.output_scale
+        self.speed_scale, self.penalty_rows = loss.speed_scale, loss.penalty_rows
+        factor = loss.factor
         self.R, self.B, self.transform = factor.R, factor.B, factor.transform
         # the elimination inverts R: only where the preconditioner could
         self.eliminate_coefficients = factor.whitened and prefer_reduced_program(
