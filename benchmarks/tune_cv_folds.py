@@ -8,11 +8,13 @@ The question is whether it chooses as well. Tuning set of
 :mod:`benchmarks.tune_defaults` (the 18 LASA motions outside the paper
 protocol's eight, demonstrations 1-4 only): train on three demonstrations
 (the search's folds inside them), validate the refit on the fourth, each in
-turn (72 folds). Printed: the geometric mean of the held-out velocity MSE
+turn (72 folds), or with ``--demos 1`` train on one (the search's folds its
+contiguous segments) and validate on the other three. Printed: the geometric mean of the held-out velocity MSE
 ratio to LPV-DS fitted on the same demonstrations, the folds where the two
 choices agree, and the searches' fit times::
 
-    python -m benchmarks.tune_cv_folds [--n-jobs 2] [--out benchmarks/results]
+    python -m benchmarks.tune_cv_folds [--demos 3 1] [--every 4] [--n-jobs 2]
+        [--out benchmarks/results]
 """
 
 import argparse
@@ -38,7 +40,7 @@ def _fold(motion_name, train, validation):
     motion = load_lasa(motion_name)
     X, y, groups = motion.data, motion.target, motion.groups
     tr, va = np.isin(groups, train), np.isin(groups, validation)
-    row = {"motion": motion_name}
+    row = {"motion": motion_name, "n_train": len(train)}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         start = perf_counter()
@@ -61,6 +63,14 @@ def _geo(values):
 
 
 def summarise(rows):
+    lines = []
+    for n_train in dict.fromkeys(r["n_train"] for r in rows):
+        lines += [f"### {n_train} training demonstration{'s' if n_train > 1 else ''}", "",
+                  *_summary(rows=[r for r in rows if r["n_train"] == n_train]), ""]
+    return "\n".join(lines)
+
+
+def _summary(rows):
     lines = ["| fold fits | MSE ratio to LPV-DS | refits certified | mean search time (s) "
              "| ratio to one LPV-DS fit |", "|---|---|---|---|---|"]
     lpvds_time = np.mean([r["lpvds_time"] for r in rows])
@@ -81,17 +91,22 @@ def summarise(rows):
         by_motion[r["motion"]].append(r)
     lines += [f"| {m} | {_geo([r['certified'] for r in g]):.3f} "
               f"| {_geo([r['unconstrained'] for r in g]):.3f} |" for m, g in by_motion.items()]
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m benchmarks.tune_cv_folds",
                                      description=__doc__.splitlines()[0])
+    parser.add_argument("--demos", type=int, nargs="+", default=[3], choices=[1, 3],
+                        help="training demonstrations per fold")
+    parser.add_argument("--every", type=int, default=1,
+                        help="every k-th fold only (4: one per motion and condition)")
     parser.add_argument("--n-jobs", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="two folds of one motion")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
-    folds = [f for f in tuning_folds() if len(f[1]) == 3]
+    folds = [f for n in args.demos
+             for f in [f for f in tuning_folds() if len(f[1]) == n][::args.every]]
     folds = folds[:2] if args.quick else folds
     rows = Parallel(n_jobs=args.n_jobs)(delayed(_fold)(*fold) for fold in folds)
     table = summarise(rows)

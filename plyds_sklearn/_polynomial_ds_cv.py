@@ -240,7 +240,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     the two rank the candidates alike. On the 72 three-demonstration tuning
     folds of ``benchmarks/tune_cv_folds.py`` they chose the same candidate
     on 60; the refits' held-out velocity MSE was 0.510 of LPV-DS's against
-    0.513 with certified fold fits, at about a seventh of the search's cost
+    0.513 with certified fold fits, at about a tenth of the search's cost
     (``benchmarks/results/tune_cv_folds.md``).
 
     Examples
