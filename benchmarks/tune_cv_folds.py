@@ -4,7 +4,8 @@ The search scores each candidate on held-out demonstrations. Fitting every
 fold's candidates with the certificate costs one certified fit per candidate
 and fold (nine on the default grid); the unconstrained minimiser of the same
 objective (``fold_fits="unconstrained"``) is one small least-squares solve.
-The question is whether it chooses as well. Tuning set of
+The question is whether it chooses as well, and whether ``"auto"`` (unconstrained
+unless the certificate binds on the data, then certified) does. Tuning set of
 :mod:`benchmarks.tune_defaults` (the 18 LASA motions outside the paper
 protocol's eight, demonstrations 1-4 only): train on three demonstrations
 (the search's folds inside them), validate the refit on the fourth, each in
@@ -33,7 +34,7 @@ from plyds_sklearn.metrics import paper_mse
 
 from .tune_defaults import tuning_folds
 
-FOLD_FITS = ("certified", "unconstrained")
+FOLD_FITS = ("certified", "unconstrained", "auto")
 
 
 def _fold(motion_name, train, validation):
@@ -54,6 +55,8 @@ def _fold(motion_name, train, validation):
             row[f"{fold_fits}_time"] = perf_counter() - start
             row[f"{fold_fits}_choice"] = search.best_index_
             row[f"{fold_fits}_certified"] = bool(search.certificate_.verified)
+            row[f"{fold_fits}_used"] = search.fold_fits_
+            row[f"{fold_fits}_cost"] = search.constraint_cost_
             row[fold_fits] = paper_mse(y[va], search.predict(X[va])) / reference
     return row
 
@@ -71,13 +74,15 @@ def summarise(rows):
 
 
 def _summary(rows):
-    lines = ["| fold fits | MSE ratio to LPV-DS | refits certified | mean search time (s) "
-             "| ratio to one LPV-DS fit |", "|---|---|---|---|---|"]
+    lines = ["| fold fits | MSE ratio to LPV-DS | refits certified | folds fitted certified "
+             "| mean search time (s) | ratio to one LPV-DS fit |",
+             "|---|---|---|---|---|---|"]
     lpvds_time = np.mean([r["lpvds_time"] for r in rows])
     for fold_fits in FOLD_FITS:
         time = np.mean([r[f"{fold_fits}_time"] for r in rows])
         lines.append(f"| `{fold_fits}` | {_geo([r[fold_fits] for r in rows]):.4f} "
                      f"| {sum(r[f'{fold_fits}_certified'] for r in rows)}/{len(rows)} "
+                     f"| {sum(r[f'{fold_fits}_used'] == 'certified' for r in rows)}/{len(rows)} "
                      f"| {time:.2f} | {time / lpvds_time:.2f} |")
     same = sum(r["certified_choice"] == r["unconstrained_choice"] for r in rows)
     better = sum(r["unconstrained"] < r["certified"] for r in rows)
@@ -85,12 +90,15 @@ def _summary(rows):
     lines += ["", f"Same choice on {same} of {len(rows)} folds; where they differ the "
               f"unconstrained folds' choice has the lower held-out MSE on {better}, "
               f"the higher on {worse}.", "",
-              "| motion | certified | unconstrained |", "|---|---|---|"]
+              "| motion | certified | unconstrained | auto | constraint cost of the refit |",
+              "|---|---|---|---|---|"]
     by_motion = defaultdict(list)
     for r in rows:
         by_motion[r["motion"]].append(r)
     lines += [f"| {m} | {_geo([r['certified'] for r in g]):.3f} "
-              f"| {_geo([r['unconstrained'] for r in g]):.3f} |" for m, g in by_motion.items()]
+              f"| {_geo([r['unconstrained'] for r in g]):.3f} | {_geo([r['auto'] for r in g]):.3f} "
+              f"| {min(r['auto_cost'] for r in g):.3f}-{max(r['auto_cost'] for r in g):.3f} |"
+              for m, g in by_motion.items()]
     return lines
 
 

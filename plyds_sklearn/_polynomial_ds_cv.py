@@ -11,6 +11,7 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import check_scoring
 
 from ._core._certified_fit import (
+    constraint_cost,
     data_lyapunov_starts,
     field_loss,
     fit_certified_field,
@@ -30,6 +31,10 @@ __all__ = ["PolynomialDSRegressorCV"]
 
 
 GRID_KEYS = ("alpha", "beta", "tube_width", "trim_start", "smoothing")
+# with fold_fits="auto", beyond this constraint_cost of the refit the folds are
+# fitted certified (on the tuning data the certificate raised the objective by
+# 0.3-8% on 14 motions and by 13-150% on the other four: tune_cv_folds.md)
+BINDING_COST = 0.1
 
 
 def _candidates(alphas, betas, tube_widths, trim_starts, smoothings):
@@ -179,12 +184,14 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         proven stable; one certified fit per candidate and fold).
         ``"unconstrained"``: the minimiser of the same objective (data term,
         curvature prior, lead-in and corrective samples) without the
-        decrease condition, a least-squares solve on the fold's factor; on
-        the tuning data the two score held-out velocities alike (see Notes),
-        and the search then costs little more than the refit. Velocity
-        scorings only. ``"auto"``: ``"unconstrained"`` for the default
-        ``scoring=None``, else ``"certified"``. The refit on all the data is
-        certified in every case.
+        decrease condition, a least-squares solve on the fold's factor; the
+        search then costs little more than the refit. Velocity scorings
+        only. ``"auto"``: with the default ``scoring=None``, unconstrained
+        fold fits, unless the certificate binds on the data (the refit's
+        objective exceeds the unconstrained minimiser's by more than 10%,
+        ``constraint_cost_ > 0.1``), when the search is run again with
+        certified fold fits; with any other scoring, certified fold fits
+        (see Notes). The refit on all the data is certified in every case.
     lyapunov, attractor, lambda1, lambda2, tube_gain, lead_in, eps, max_iter, tol, solver, solver_options, on_uncertified
         As in :class:`PolynomialDSRegressor`, for every fit.
 
@@ -198,6 +205,13 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         whose refit certified (a warning says when that was not the first).
     best_score_ : float
         Mean held-out score of the chosen combination.
+    fold_fits_ : {"certified", "unconstrained"}
+        How the folds of ``cv_results_`` were fitted.
+    constraint_cost_ : float
+        What the certificate costs the refit: the relative increase of its
+        objective (data term and curvature prior) over the minimiser of the
+        same objective without the decrease condition
+        (:func:`~plyds_sklearn._core._certified_fit.constraint_cost`).
     cv_results_ : dict of ndarray
         As :class:`~sklearn.model_selection.GridSearchCV`'s: ``params``,
         ``param_alpha``, ``param_beta``, ``param_tube_width``,
@@ -233,14 +247,18 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     ``f`` nor the smoothing. Every candidate starts from those same two
     V-steps, so the candidates are compared on equal terms.
 
-    With ``fold_fits="unconstrained"`` (the default for velocity scores) a
-    fold's candidate is the minimiser of the certified fit's objective
-    without the decrease condition (:func:`~._core._certified_fit.unconstrained_coefficients`):
-    the certificate costs little held-out accuracy where the data are, so
-    the two rank the candidates alike. On the 72 three-demonstration tuning
-    folds of ``benchmarks/tune_cv_folds.py`` they chose the same candidate
-    on 60; the refits' held-out velocity MSE was 0.510 of LPV-DS's against
-    0.513 with certified fold fits, at about a tenth of the search's cost
+    With unconstrained fold fits a fold's candidate is the minimiser of the
+    certified fit's objective without the decrease condition
+    (:func:`~plyds_sklearn._core._certified_fit.unconstrained_coefficients`). Where the
+    condition does not bind the two fields coincide, and the search ranks the
+    candidates as certified fold fits would at a fraction of the cost; where
+    it binds, the unconstrained fields are more flexible than any certified
+    one and favour weak smoothing, so ``fold_fits="auto"`` then fits the
+    folds certified. On the 72 three-demonstration tuning folds of
+    ``benchmarks/tune_cv_folds.py`` the refit's ``constraint_cost_`` was
+    0.003-0.08 on 14 motions and 0.13-1.5 on the other four; the refits'
+    held-out velocity MSE was 0.509 of LPV-DS's with ``"auto"``, 0.510 with
+    unconstrained and 0.513 with certified fold fits
     (``benchmarks/results/tune_cv_folds.md``).
 
     Examples
@@ -394,30 +412,49 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         )
         folds = demonstration_folds(X, y, labels, self.cv)
         scorer = self._scorer(X, y, labels)
-        certified_folds = self._certified_folds()
+        certified = self._certified_folds()
+        self.n_splits_ = len(folds)
+        demos = self._normalise(X, y, sample_weight)
+        search = (candidates, X, y, sample_weight, folds, scorer)
+        self._search(*search, certified=certified)
+        params, result, cost = self._refit(candidates, demos, certified)
+        if not certified and self.fold_fits == "auto" and cost > BINDING_COST:
+            # the certificate binds on these data: unconstrained fields may rank
+            # the candidates in an order the certified fit cannot follow
+            certified = True
+            self._search(*search, certified=certified)
+            params, result, cost = self._refit(candidates, demos, certified)
+        self.fold_fits_ = "certified" if certified else "unconstrained"
+        self.constraint_cost_ = cost
+        return self._store_fit(result, params["smoothing"], demos)
+
+    def _search(self, candidates, X, y, sample_weight, folds, scorer, *, certified):
+        """Score every candidate on every fold; set ``cv_results_``."""
         base = self._base_estimator()
         results = Parallel(n_jobs=self.n_jobs)(
             delayed(_fold_scores)(base, candidates, X, y, sample_weight, train, test,
-                                  scorer, certified_folds)
+                                  scorer, certified)
             for train, test in folds
         )
         scores = np.column_stack([r[0] for r in results])  # (n_candidates, n_splits)
         self.cv_results_ = _cv_results(candidates, scores,
                                        np.column_stack([r[1] for r in results]),
                                        np.column_stack([r[2] for r in results]))
-        self.n_splits_ = len(folds)
-        mean = self.cv_results_["mean_test_score"]
-        if not np.any(np.isfinite(mean)):
+        if not np.any(np.isfinite(self.cv_results_["mean_test_score"])):
             raise CertificateError(
                 "no combination of alphas, betas and smoothings gave certified fits "
                 "on every fold; try smaller alphas or beta=1."
             )
-        demos = self._normalise(X, y, sample_weight)
-        # best first; with unconstrained fold fits the best may not certify on
-        # all the data, and the next is refitted instead
+
+    def _refit(self, candidates, demos, certified):
+        """Fit the best-ranked candidate on all the data (with unconstrained
+        folds, the next ones until one certifies); set ``best_index_``,
+        ``best_score_``, ``tube_width_``, ``trim_start_``. Returns its
+        parameters, the :class:`CertifiedField` and its :func:`constraint_cost`."""
+        mean = self.cv_results_["mean_test_score"]
         ranked = [int(k) for k in np.argsort(self.cv_results_["rank_test_score"])
                   if np.isfinite(mean[k])]
-        for attempt, index in enumerate(ranked if not certified_folds else ranked[:1]):
+        for attempt, index in enumerate(ranked[:1] if certified else ranked):
             params = candidates[index]
             Z, Zdot, weights = self._training_data(*demos, tube_width=params["tube_width"],
                                                    trim_start=params["trim_start"])
@@ -430,16 +467,19 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         if attempt > 0 and result.certificate.verified:
             warnings.warn(
                 f"the best-scored {attempt} candidate(s) could not be certified on all "
-                f"the data; refitted the next best, {params}.", UserWarning, stacklevel=2,
+                f"the data; refitted the next best, {params}.", UserWarning, stacklevel=3,
             )
         self.best_index_ = index
         self.best_score_ = float(mean[index])
         self.tube_width_ = params["tube_width"]
         self.trim_start_ = params["trim_start"]
-        return self._store_fit(result, params["smoothing"], demos)
+        loss = field_loss(Z, Zdot, weights / weights.sum(), result.structure.field_exponents,
+                          output_scale=self._axis_ratio(), smoothing=params["smoothing"])
+        return params, result, float(constraint_cost(loss, result.coef))
 
     def _certified_folds(self):
-        """Whether the folds' candidates are certified fits (see ``fold_fits``)."""
+        """Whether the folds' candidates are certified fits to begin with (see
+        ``fold_fits``)."""
         rollout = isinstance(self.scoring, str) and self.scoring in ("rollout", "rollout_mse")
         if self.fold_fits == "unconstrained" and rollout:
             raise ValueError(

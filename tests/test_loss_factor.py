@@ -75,7 +75,9 @@ def test_unconstrained_field_minimises_the_objective_a_certified_field_is_held_t
     # factor; its unconstrained minimiser is the weighted ridge-like least
     # squares of the stacked rows, and no certified field does better on it
     from plyds_sklearn._core._certified_fit import (
+        constraint_cost,
         field_loss,
+        field_objective,
         fit_certified_field,
         unconstrained_coefficients,
     )
@@ -108,3 +110,9 @@ def test_unconstrained_field_minimises_the_objective_a_certified_field_is_held_t
                                     output_scale=output_scale, smoothing=smoothing)
     assert certified.certificate.verified
     assert objective(coef) <= objective(certified.coef)
+    # constraint_cost measures the same objective from the minimiser's
+    assert constraint_cost(loss, coef) == pytest.approx(0.0, abs=1e-12)
+    cost = constraint_cost(loss, certified.coef)
+    free = field_objective(loss, coef)
+    assert cost == pytest.approx((objective(certified.coef) - objective(coef)) / free,
+                                 rel=1e-6, abs=1e-9)

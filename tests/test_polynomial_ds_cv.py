@@ -69,6 +69,24 @@ def test_unconstrained_fold_fits_score_like_certified_ones(sine):
     assert (fast.alpha_, fast.smoothing_) == (params["alpha"], params["smoothing"])
 
 
+@pytest.mark.parametrize("binding_cost, used", [(np.inf, "unconstrained"), (-1.0, "certified")])
+def test_auto_fold_fits_turn_certified_where_the_certificate_binds(sine, monkeypatch,
+                                                                   binding_cost, used):
+    # fold_fits="auto" refits from unconstrained folds, and searches again with
+    # certified ones when the certificate raises the refit's objective too much
+    from plyds_sklearn import _polynomial_ds_cv
+
+    X, y, groups = sine
+    monkeypatch.setattr(_polynomial_ds_cv, "BINDING_COST", binding_cost)
+    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-6, 1e-4], betas=[1], cv=3)
+    model.fit(X[groups < 3], y[groups < 3], groups=groups[groups < 3])
+    assert model.fold_fits_ == used and model.certificate_.verified
+    fraction = model.cv_results_["certified_fraction"]
+    assert np.all(np.isnan(fraction)) if used == "unconstrained" else np.all(fraction == 1)
+    # the certificate can only raise the objective (up to the solver's tolerance)
+    assert model.constraint_cost_ > -1e-6
+
+
 def test_the_next_candidate_is_refitted_when_the_best_does_not_certify(sine, monkeypatch):
     import dataclasses
 
@@ -87,7 +105,8 @@ def test_the_next_candidate_is_refitted_when_the_best_does_not_certify(sine, mon
         return result
 
     monkeypatch.setattr(_polynomial_ds_cv, "fit_certified_field", first_uncertified)
-    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-6, 1e-4], betas=[1], cv=3)
+    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-6, 1e-4], betas=[1], cv=3,
+                                    fold_fits="unconstrained")
     with pytest.warns(UserWarning, match="could not be certified on all the data"):
         model.fit(X[groups < 3], y[groups < 3], groups=groups[groups < 3])
     ranks = model.cv_results_["rank_test_score"]

@@ -52,7 +52,7 @@ def test_eliminated_coefficients_give_the_full_programs_optimum(output_scale):
         assert certificate.verified, certificate.message
     assert_allclose(reduced[3], full[3], rtol=TOL)  # the f-step's objective
     speed = np.sqrt(np.mean(np.sum(y**2, axis=1)))
-    features = fitter.features
+    features = fitter.field_loss.features
     difference = features @ (reduced[0] - full[0])
     assert np.sqrt(np.mean(np.sum(difference**2, axis=1))) < TOL * speed
     # only the Gram matrix went to the solver

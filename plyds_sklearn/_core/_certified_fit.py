@@ -53,8 +53,11 @@ from ._sos import (
 __all__ = [
     "CertifiedField",
     "FieldLoss",
+    "constraint_cost",
+    "data_loss",
     "data_lyapunov_starts",
     "field_loss",
+    "field_objective",
     "field_program",
     "fit_certified_field",
     "unconstrained_coefficients",
@@ -199,6 +202,10 @@ class FieldLoss(NamedTuple):
     ----------
     features : ndarray of shape (n_samples, n_field)
         The field's monomials at the samples.
+    targets : ndarray of shape (n_samples, n_dims)
+        The samples' velocities.
+    weights : ndarray of shape (n_samples,)
+        Their weights (summing to one).
     output_scale : ndarray of shape (n_dims,)
     speed_scale : float
         The f-step solves for ``coef / speed_scale`` (RMS demonstrated speed).
@@ -210,6 +217,8 @@ class FieldLoss(NamedTuple):
     """
 
     features: np.ndarray
+    targets: np.ndarray
+    weights: np.ndarray
     output_scale: np.ndarray
     speed_scale: float
     penalty_rows: object
@@ -244,7 +253,32 @@ def field_loss(Z, Zdot, weights, field_exponents, *, output_scale=None, smoothin
         samples[:, n_field:] *= output_scale / speed_scale
     factor = regression_factor(features, scaled_targets / speed_scale, weights, penalty_rows,
                                samples=samples)
-    return FieldLoss(features, output_scale, speed_scale, penalty_rows, factor)
+    return FieldLoss(features, Zdot, weights, output_scale, speed_scale, penalty_rows, factor)
+
+
+def data_loss(loss, coef):
+    """``1/2 sum_s w_s |(f(z_s) - zdot_s) * output_scale|^2`` of a field."""
+    residual = (loss.features @ coef - loss.targets) * loss.output_scale
+    return 0.5 * float(loss.weights @ np.sum(residual**2, axis=1))
+
+
+def field_objective(loss, coef, data=None):
+    """The f-step's objective without the elastic net: the data loss
+    (``data``, when already computed) relative to ``speed_scale**2`` plus the
+    curvature prior."""
+    value = (data_loss(loss, coef) if data is None else data) / loss.speed_scale**2
+    if loss.penalty_rows is not None:
+        scaled = coef / loss.speed_scale * loss.output_scale
+        value += 0.5 * float(np.sum((loss.penalty_rows @ scaled) ** 2))
+    return value
+
+
+def constraint_cost(loss, coef):
+    """How much the decrease condition costs a field: the relative increase of
+    its :func:`field_objective` over the unconstrained minimiser's (0 when the
+    condition does not bind)."""
+    free = field_objective(loss, unconstrained_coefficients(loss))
+    return field_objective(loss, coef) / max(free, np.finfo(float).tiny) - 1.0
 
 
 def unconstrained_coefficients(loss):
@@ -265,12 +299,12 @@ class _Fitter:
         self.structure = structure
         self.eps, self.lambda1, self.lambda2 = eps, lambda1, lambda2
         self.solver, self.solver_options = solver, solver_options
-        loss = field_loss(Z, Zdot, weights, structure.field_exponents,
-                          output_scale=output_scale, smoothing=smoothing, box=box,
-                          features=features, factored_samples=factored_samples)
-        self.features, self.output_scale = loss.features, loss.output_scale
-        self.speed_scale, self.penalty_rows = loss.speed_scale, loss.penalty_rows
-        factor = loss.factor
+        self.field_loss = field_loss(Z, Zdot, weights, structure.field_exponents,
+                                     output_scale=output_scale, smoothing=smoothing, box=box,
+                                     features=features, factored_samples=factored_samples)
+        self.output_scale = self.field_loss.output_scale
+        self.speed_scale = self.field_loss.speed_scale
+        factor = self.field_loss.factor
         self.R, self.B, self.transform = factor.R, factor.B, factor.transform
         # the elimination inverts R: only where the preconditioner could
         self.eliminate_coefficients = factor.whitened and prefer_reduced_program(
@@ -282,18 +316,15 @@ class _Fitter:
                                self.history)
 
     def loss(self, coef):
-        residual = (self.features @ coef - self.Zdot) * self.output_scale
-        return 0.5 * float(self.weights @ np.sum(residual**2, axis=1))
+        return data_loss(self.field_loss, coef)
 
     def objective(self, coef, loss=None):
         """What the f-step minimises (velocities relative to ``speed_scale``):
         the data loss (``loss``, when already computed) plus the curvature
         prior and the elastic net."""
         scaled = coef / self.speed_scale
-        value = (self.loss(coef) if loss is None else loss) / self.speed_scale**2
-        if self.penalty_rows is not None:
-            value += 0.5 * float(np.sum((self.penalty_rows @ scaled * self.output_scale) ** 2))
-        return (value + self.lambda2 * float(np.sum(scaled**2))
+        return (field_objective(self.field_loss, coef, loss)
+                + self.lambda2 * float(np.sum(scaled**2))
                 + self.lambda1 * float(np.sum(np.abs(scaled))))
 
     def _field_program(self, lyapunov_gram, margin, elimination):
