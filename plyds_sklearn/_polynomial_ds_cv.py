@@ -33,7 +33,7 @@ __all__ = ["PolynomialDSRegressorCV"]
 GRID_KEYS = ("alpha", "beta", "tube_width", "trim_start", "smoothing")
 # with fold_fits="auto", beyond this constraint_cost of the refit the folds are
 # fitted certified (on the tuning data the certificate raised the objective by
-# 0.3-8% on 14 motions and by 13-150% on the other four: tune_cv_folds.md)
+# 0.3-8% on 14 motions and by 13-170% on the other four: tune_cv_folds.md)
 BINDING_COST = 0.1
 
 
@@ -256,7 +256,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     one and favour weak smoothing, so ``fold_fits="auto"`` then fits the
     folds certified. On the 72 three-demonstration tuning folds of
     ``benchmarks/tune_cv_folds.py`` the refit's ``constraint_cost_`` was
-    0.003-0.08 on 14 motions and 0.13-1.5 on the other four; the refits'
+    0.003-0.08 on 14 motions and 0.13-1.7 on the other four; the refits'
     held-out velocity MSE was 0.509 of LPV-DS's with ``"auto"``, 0.510 with
     unconstrained and 0.513 with certified fold fits
     (``benchmarks/results/tune_cv_folds.md``).
