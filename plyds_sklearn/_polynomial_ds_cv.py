@@ -22,6 +22,7 @@ from ._core._conic import check_solver
 from ._core._folds import demonstration_folds, demonstration_groups, sampling_time
 from ._core._polynomial import evaluate_monomials, monomial_exponents
 from ._polynomial_ds import PolynomialDSRegressor
+from ._core._smoothness import curvature_factor, smoothing_box
 from ._core._sos import default_degrees
 from .exceptions import CertificateError
 from .metrics import make_rollout_scorer, paper_mse_scorer
@@ -63,6 +64,7 @@ class _FoldData:
             self.Z, monomial_exponents(self.Z.shape[1], 1, 2 * max_alpha)
         )
         self.factored_samples = sample_factor(self.features, self.Zdot, self.weights)
+        self.curvature = {}  # per alpha, for unconstrained fits (smoothing scales it)
         self.starts = {}
         if certified and base.lyapunov == "learned":
             for beta in {c["beta"] for c in candidates}:
@@ -79,9 +81,13 @@ def _fit_candidate(model, params, data, demos, certified):
         # the same objective without the decrease condition: one small
         # least-squares solve; stands in for the certified fit when scoring
         exponents = monomial_exponents(data.Z.shape[1], 1, 2 * params["alpha"])
+        if params["alpha"] not in data.curvature:
+            data.curvature[params["alpha"]] = curvature_factor(exponents,
+                                                               *smoothing_box(data.Z))
         loss = field_loss(data.Z, data.Zdot, data.weights, exponents,
                           output_scale=model._axis_ratio(), smoothing=params["smoothing"],
-                          features=data.features, factored_samples=data.factored_samples)
+                          features=data.features, factored_samples=data.factored_samples,
+                          curvature=data.curvature[params["alpha"]])
         model.coef_, model.field_exponents_ = unconstrained_coefficients(loss), exponents
         return None
     with warnings.catch_warnings():
@@ -416,14 +422,15 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.n_splits_ = len(folds)
         demos = self._normalise(X, y, sample_weight)
         search = (candidates, X, y, sample_weight, folds, scorer)
+        refits = {}  # candidate index -> its fit on all the data
         self._search(*search, certified=certified)
-        params, result, cost = self._refit(candidates, demos, certified)
+        params, result, cost = self._refit(candidates, demos, certified, refits)
         if not certified and self.fold_fits == "auto" and cost > BINDING_COST:
             # the certificate binds on these data: unconstrained fields may rank
             # the candidates in an order the certified fit cannot follow
             certified = True
             self._search(*search, certified=certified)
-            params, result, cost = self._refit(candidates, demos, certified)
+            params, result, cost = self._refit(candidates, demos, certified, refits)
         self.fold_fits_ = "certified" if certified else "unconstrained"
         self.constraint_cost_ = cost
         return self._store_fit(result, params["smoothing"], demos)
@@ -446,22 +453,28 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
                 "on every fold; try smaller alphas or beta=1."
             )
 
-    def _refit(self, candidates, demos, certified):
+    def _refit(self, candidates, demos, certified, refits):
         """Fit the best-ranked candidate on all the data (with unconstrained
-        folds, the next ones until one certifies); set ``best_index_``,
-        ``best_score_``, ``tube_width_``, ``trim_start_``. Returns its
-        parameters, the :class:`CertifiedField` and its :func:`constraint_cost`."""
+        folds, the next ones until one certifies; ``refits`` keeps the fits
+        made, by candidate index, for a second search to reuse); set
+        ``best_index_``, ``best_score_``, ``tube_width_``, ``trim_start_``.
+        Returns its parameters, the :class:`CertifiedField` and its
+        :func:`constraint_cost`."""
         mean = self.cv_results_["mean_test_score"]
         ranked = [int(k) for k in np.argsort(self.cv_results_["rank_test_score"])
                   if np.isfinite(mean[k])]
         for attempt, index in enumerate(ranked[:1] if certified else ranked):
             params = candidates[index]
-            Z, Zdot, weights = self._training_data(*demos, tube_width=params["tube_width"],
-                                                   trim_start=params["trim_start"])
-            result = fit_certified_field(
-                Z, Zdot, sample_weight=weights,
-                **self._core_options(params["alpha"], params["beta"], params["smoothing"]),
-            )
+            if index not in refits:
+                Z, Zdot, weights = self._training_data(
+                    *demos, tube_width=params["tube_width"], trim_start=params["trim_start"]
+                )
+                refits[index] = fit_certified_field(
+                    Z, Zdot, sample_weight=weights,
+                    **self._core_options(params["alpha"], params["beta"],
+                                         params["smoothing"]),
+                )
+            result = refits[index]
             if result.certificate.verified:
                 break
         if attempt > 0 and result.certificate.verified:
@@ -473,9 +486,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.best_score_ = float(mean[index])
         self.tube_width_ = params["tube_width"]
         self.trim_start_ = params["trim_start"]
-        loss = field_loss(Z, Zdot, weights / weights.sum(), result.structure.field_exponents,
-                          output_scale=self._axis_ratio(), smoothing=params["smoothing"])
-        return params, result, float(constraint_cost(loss, result.coef))
+        return params, result, float(constraint_cost(result.field_loss, result.coef))
 
     def _certified_folds(self):
         """Whether the folds' candidates are certified fits to begin with (see

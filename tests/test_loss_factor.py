@@ -20,6 +20,7 @@ def test_factor_by_blocks_gives_the_loss_of_every_coefficient(threads, monkeypat
     # 1/2 |R C - B|^2 differs from the weighted loss by a constant only,
     # with the blocks factored in one thread or in parallel
     monkeypatch.setattr(_loss_factor, "_blas_threads", lambda: threads)
+    monkeypatch.setattr(_loss_factor, "_PARALLEL_BLOCKS", 2)  # threads from 2 blocks on
     rng = np.random.default_rng(1)
     n = 3 * _QR_BLOCK_ROWS + 17
     features = evaluate_monomials(rng.uniform(-2, 2, size=(n, 2)),

@@ -84,6 +84,9 @@ class CertifiedField:
         ``"+refined"`` when refinement lowered the loss.
     history : list of dict
         One entry per solve: step, solver status, solve time, loss, verified.
+    field_loss : FieldLoss
+        The f-steps' factored objective on the samples fitted (for
+        :func:`constraint_cost` and :func:`unconstrained_coefficients`).
     """
 
     coef: np.ndarray
@@ -93,6 +96,7 @@ class CertifiedField:
     training_loss: float
     lyapunov_path: str
     history: list = field(default_factory=list)
+    field_loss: object = None
 
 
 def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, lambda2,
@@ -226,13 +230,16 @@ class FieldLoss(NamedTuple):
 
 
 def field_loss(Z, Zdot, weights, field_exponents, *, output_scale=None, smoothing=0.0,
-               box=None, features=None, factored_samples=None):
+               box=None, features=None, factored_samples=None, curvature=None):
     """The f-step's least-squares objective, factored once (see :class:`FieldLoss`).
 
     ``weights`` sum to one; ``box`` is the curvature prior's region
     (``None``: :func:`~._smoothness.smoothing_box` of ``Z``); ``features`` and
     ``factored_samples`` are those of a search at this or a higher degree
-    (see :func:`fit_certified_field`).
+    (see :func:`fit_certified_field`); ``curvature`` is
+    :func:`~._smoothness.curvature_factor` of ``field_exponents`` on that box,
+    when a search over smoothings has computed it (it does not depend on the
+    smoothing).
     """
     n_field = field_exponents.shape[0]
     output_scale = (np.ones(Z.shape[1]) if output_scale is None
@@ -244,8 +251,10 @@ def field_loss(Z, Zdot, weights, field_exponents, *, output_scale=None, smoothin
     speed_scale = rms_speed(scaled_targets, weights)
     penalty_rows = None
     if smoothing > 0:
-        lower, upper = smoothing_box(Z) if box is None else box
-        penalty_rows = np.sqrt(2.0 * smoothing) * curvature_factor(field_exponents, lower, upper)
+        if curvature is None:
+            curvature = curvature_factor(field_exponents,
+                                         *(smoothing_box(Z) if box is None else box))
+        penalty_rows = np.sqrt(2.0 * smoothing) * curvature
     samples = None
     if factored_samples is not None:  # of (features at some degree, Zdot)
         samples = leading_factor(factored_samples, factored_samples.shape[1] - Z.shape[1],
@@ -586,4 +595,5 @@ def fit_certified_field(
         training_loss=data_loss,
         lyapunov_path=path,
         history=fitter.history,
+        field_loss=fitter.field_loss,
     )

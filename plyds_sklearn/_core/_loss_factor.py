@@ -20,8 +20,10 @@ __all__ = ["LossFactor", "leading_factor", "regression_factor", "sample_factor"]
 _MAX_CONDITION = 1e8
 # rows per block of the tall-skinny QR of the samples (fits in cache)
 _QR_BLOCK_ROWS = 4096
-# from this many blocks on, they are factored in parallel threads
-_PARALLEL_BLOCKS = 4
+# from this many blocks on, they are factored in parallel threads (measured on
+# 2 cores, 130 columns: threads 1.4x slower at 5 blocks, even at 10, 1.07x
+# faster at 18; a thread pool and threadpoolctl cost ~10 ms per call)
+_PARALLEL_BLOCKS = 12
 
 
 class LossFactor(NamedTuple):
