@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from plyds_sklearn._core import _loss_factor
+from plyds_sklearn._core import _loss_factor, _threads
 from plyds_sklearn._core._loss_factor import (
     _QR_BLOCK_ROWS,
     leading_factor,
@@ -19,7 +19,7 @@ def test_factor_by_blocks_gives_the_loss_of_every_coefficient(threads, monkeypat
     # more samples than three QR blocks, uneven weights and column scales:
     # 1/2 |R C - B|^2 differs from the weighted loss by a constant only,
     # with the blocks factored in one thread or in parallel
-    monkeypatch.setattr(_loss_factor, "_blas_threads", lambda: threads)
+    monkeypatch.setattr(_threads, "blas_threads", lambda: threads)
     monkeypatch.setattr(_loss_factor, "_PARALLEL_BLOCKS", 2)  # threads from 2 blocks on
     rng = np.random.default_rng(1)
     n = 3 * _QR_BLOCK_ROWS + 17

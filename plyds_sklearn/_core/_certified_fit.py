@@ -49,6 +49,7 @@ from ._sos import (
     gram_margins,
     verify_certificate,
 )
+from ._threads import map_in_threads
 
 __all__ = [
     "CertifiedField",
@@ -320,9 +321,9 @@ class _Fitter:
             structure, lambda1=lambda1, lambda2=lambda2)
         self.history = []
 
-    def _solve(self, builder, step):
+    def _solve(self, builder, step, history=None):
         return _solve_recorded(builder, step, self.solver, self.solver_options,
-                               self.history)
+                               self.history if history is None else history)
 
     def loss(self, coef):
         return data_loss(self.field_loss, coef)
@@ -352,7 +353,7 @@ class _Fitter:
         n_dims = self.structure.n_dims
         return builder, lambda x: self.transform @ builder.block(x, "coef").reshape(-1, n_dims)
 
-    def field_step(self, lyapunov_gram, step):
+    def field_step(self, lyapunov_gram, step, history=None):
         """f-step for fixed Q; returns (coef, certificate, loss, objective) or None.
 
         When the solve succeeds but the repaired Gram matrix falls short of
@@ -366,7 +367,7 @@ class _Fitter:
                                                  output_scale=self.output_scale)
         for margin in (HIGH_DEGREE_MARGIN, 10 * HIGH_DEGREE_MARGIN):
             builder, coefficients = self._field_program(lyapunov_gram, margin, elimination)
-            solution, record = self._solve(builder, step)
+            solution, record = self._solve(builder, step, history)
             if not solution.success:
                 record["verified"] = False
                 return None
@@ -385,6 +386,19 @@ class _Fitter:
             if certificate.verified:
                 break
         return coef, certificate, record["loss"], record["objective"]
+
+    def field_steps(self, steps):
+        """:meth:`field_step` for each ``(lyapunov_gram, step)``: independent
+        solves, run in parallel threads (Clarabel releases the GIL); results
+        and history records in the order given."""
+        def run(args):
+            records = []
+            return self.field_step(*args, history=records), records
+
+        results = map_in_threads(run, steps)
+        for _, records in results:
+            self.history.extend(records)
+        return [attempt for attempt, _ in results]
 
     def lyapunov_step(self, builder, n_basis, step):
         """A V-step on a basis of ``n_basis`` monomials; returns Q or None."""
@@ -541,10 +555,12 @@ def fit_certified_field(
     )
     best, last = None, None
 
-    def consider(Q, path):
-        # f-step for Q; keep the pair if it verifies and lowers the objective
+    def consider(Q, path, attempt=False):
+        # f-step for Q (unless already solved: attempt); keep the pair if it
+        # verifies and lowers the objective
         nonlocal best, last
-        attempt = fitter.field_step(Q, f"f-step ({path})")
+        if attempt is False:
+            attempt = fitter.field_step(Q, f"f-step ({path})")
         if attempt is None:
             return False
         coef, certificate, data_loss, loss = attempt
@@ -563,8 +579,11 @@ def fit_certified_field(
                 solver_options=solver_options,
             )
             fitter.history.extend(records)
-        for Q_data, path in lyapunov_starts:
-            consider(Q_data, path)
+        # the starts' f-steps do not depend on each other: solved side by side
+        attempts = fitter.field_steps([(Q_data, f"f-step ({path})")
+                                       for Q_data, path in lyapunov_starts])
+        for (Q_data, path), attempt in zip(lyapunov_starts, attempts):
+            consider(Q_data, path, attempt)
         if best is None:
             # the data V left no certified field: start from a feasible pair
             consider(Q_quadratic, "quadratic")

@@ -10,9 +10,9 @@ in, and the preconditioner of the f-step's variables).
 from typing import NamedTuple
 
 import numpy as np
-from joblib import Parallel, delayed
 from scipy import linalg
-from threadpoolctl import threadpool_info, threadpool_limits
+
+from ._threads import map_in_threads
 
 __all__ = ["LossFactor", "leading_factor", "regression_factor", "sample_factor"]
 
@@ -73,23 +73,8 @@ def sample_factor(features, targets, weights):
         return _triangular_factor(root_w[s:s + size]
                                   * np.hstack([features[s:s + size], targets[s:s + size]]))
 
-    n_threads = min(len(starts), _blas_threads()) if len(starts) >= _PARALLEL_BLOCKS else 1
-    if n_threads > 1:
-        # LAPACK releases the GIL: the blocks run in parallel threads, as many
-        # as BLAS may use here, each with a single-threaded BLAS
-        with threadpool_limits(1, user_api="blas"):
-            factors = Parallel(n_jobs=n_threads, prefer="threads")(
-                delayed(block_factor)(s) for s in starts
-            )
-    else:
-        factors = [block_factor(s) for s in starts]
+    factors = map_in_threads(block_factor, starts, min_items=_PARALLEL_BLOCKS)
     return _triangular_factor(np.vstack(factors))
-
-
-def _blas_threads():
-    # the threads BLAS may use in this process (1 in a worker that limits it)
-    counts = [info["num_threads"] for info in threadpool_info() if info["user_api"] == "blas"]
-    return max(counts, default=1)
 
 
 def leading_factor(upper, n_features_total, n_features):
