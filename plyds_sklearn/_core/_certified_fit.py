@@ -555,12 +555,10 @@ def fit_certified_field(
     )
     best, last = None, None
 
-    def consider(Q, path, attempt=False):
-        # f-step for Q (unless already solved: attempt); keep the pair if it
+    def consider(Q, path, attempt):
+        # the f-step's result for Q (None: failed); keep the pair if it
         # verifies and lowers the objective
         nonlocal best, last
-        if attempt is False:
-            attempt = fitter.field_step(Q, f"f-step ({path})")
         if attempt is None:
             return False
         coef, certificate, data_loss, loss = attempt
@@ -570,8 +568,11 @@ def fit_certified_field(
         best = last
         return True
 
+    def step_and_consider(Q, path):
+        return consider(Q, path, fitter.field_step(Q, f"f-step ({path})"))
+
     if quadratic:
-        consider(Q_quadratic, "quadratic")
+        step_and_consider(Q_quadratic, "quadratic")
     else:
         if lyapunov_starts is None:
             lyapunov_starts, records = data_lyapunov_starts(
@@ -586,7 +587,7 @@ def fit_certified_field(
             consider(Q_data, path, attempt)
         if best is None:
             # the data V left no certified field: start from a feasible pair
-            consider(Q_quadratic, "quadratic")
+            step_and_consider(Q_quadratic, "quadratic")
         for _ in range(max_iter if best is not None else 0):
             coef, _, _, path, loss, _ = best
             Q = fitter.lyapunov_step(
@@ -595,7 +596,7 @@ def fit_certified_field(
                 "V-step (margin for f)",
             )
             refined = path if path.endswith("+refined") else path + "+refined"
-            if Q is None or not consider(Q, refined) or best[4] > loss * (1 - tol):
+            if Q is None or not step_and_consider(Q, refined) or best[4] > loss * (1 - tol):
                 break
 
     chosen = best if best is not None else last
