@@ -1,5 +1,7 @@
 """Pieces of one fit in threads: the same results, in the same order, as in one."""
 
+import threading
+
 import numpy as np
 import pytest
 
@@ -15,6 +17,24 @@ def test_map_in_threads_keeps_the_order(threads, monkeypatch):
     monkeypatch.setattr(_threads, "blas_threads", lambda: threads)
     assert map_in_threads(lambda k: k * k, range(7)) == [k * k for k in range(7)]
     assert map_in_threads(lambda k: -k, range(3), min_items=5) == [0, -1, -2]
+
+
+def test_map_in_threads_is_serial_inside_another_thread(monkeypatch):
+    # a caller that is itself a thread (a threaded search) gets no nested pool
+    monkeypatch.setattr(_threads, "blas_threads", lambda: 2)
+    names = {}
+
+    def record(k):
+        names[k] = threading.current_thread().name
+        return k
+
+    assert map_in_threads(record, range(4)) == [0, 1, 2, 3]
+    assert set(names.values()) != {threading.main_thread().name}  # in the pool
+    names.clear()
+    outer = threading.Thread(target=map_in_threads, args=(record, range(4)), name="outer")
+    outer.start()
+    outer.join()
+    assert set(names.values()) == {"outer"}
 
 
 def test_the_starts_f_steps_in_threads_give_the_serial_fit(monkeypatch):

@@ -7,6 +7,8 @@ one in a worker that limits it (a benchmark or search worker), so nested
 parallelism does not oversubscribe the cores.
 """
 
+import threading
+
 from joblib import Parallel, delayed
 from threadpoolctl import threadpool_info, threadpool_limits
 
@@ -21,11 +23,18 @@ def blas_threads():
 
 def map_in_threads(function, items, *, min_items=2):
     """``[function(item) for item in items]``, in parallel threads when there
-    are at least ``min_items`` items and BLAS may use more than one thread
-    (each thread then runs a single-threaded BLAS); in order either way."""
+    are at least ``min_items`` items, BLAS may use more than one thread and
+    the caller is the main thread (each thread then runs a single-threaded
+    BLAS); in order either way.
+
+    From any other thread the items run one after the other: the caller is
+    already parallel (a threaded search, a user's threads), and the BLAS
+    limit is process-wide, so overlapping limits could leave BLAS at one
+    thread after they are lifted.
+    """
     items = list(items)
     n_threads = min(len(items), blas_threads()) if len(items) >= min_items else 1
-    if n_threads <= 1:
+    if n_threads <= 1 or threading.current_thread() is not threading.main_thread():
         return [function(item) for item in items]
     with threadpool_limits(1, user_api="blas"):
         return Parallel(n_jobs=n_threads, prefer="threads")(
