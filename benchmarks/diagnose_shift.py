@@ -36,7 +36,7 @@ from plyds_sklearn._core._certified_fit import field_loss, unconstrained_coeffic
 from plyds_sklearn.datasets import load_lasa
 from plyds_sklearn.metrics import paper_mse
 
-from .tune_defaults import tuning_folds
+from .tune_defaults import report, tuning_folds
 
 
 def unconstrained_field(model, X, y):
@@ -107,11 +107,7 @@ def main(argv=None):
     folds = [f for f in tuning_folds() if len(f[1]) == 3]
     folds = folds[:4] if args.quick else folds
     rows = Parallel(n_jobs=args.n_jobs)(delayed(_fold)(*fold) for fold in folds)
-    table = summarise(rows)
-    print(table)
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "diagnose_shift.md").write_text(table)
+    report(summarise(rows), args.out, "diagnose_shift.md")
     return 0
 
 

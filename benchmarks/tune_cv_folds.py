@@ -32,7 +32,7 @@ from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressorCV
 from plyds_sklearn.datasets import load_lasa
 from plyds_sklearn.metrics import paper_mse
 
-from .tune_defaults import tuning_folds
+from .tune_defaults import report, tuning_folds
 
 FOLD_FITS = ("certified", "unconstrained", "auto")
 
@@ -117,11 +117,7 @@ def main(argv=None):
              for f in [f for f in tuning_folds() if len(f[1]) == n][::args.every]]
     folds = folds[:2] if args.quick else folds
     rows = Parallel(n_jobs=args.n_jobs)(delayed(_fold)(*fold) for fold in folds)
-    table = summarise(rows)
-    print(table)
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "tune_cv_folds.md").write_text(table)
+    report(summarise(rows), args.out, "tune_cv_folds.md")
     return 0
 
 

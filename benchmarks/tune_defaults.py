@@ -152,12 +152,17 @@ def main(argv=None):
     results = Parallel(n_jobs=args.n_jobs)(
         delayed(_fold)(*fold, configs) for fold in folds
     )
-    table = summarise([row for rows in results for row in rows])
-    print(table)
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / f"tune_{'_'.join(args.configs)}.md").write_text(table)
+    report(summarise([row for rows in results for row in rows]), args.out,
+           f"tune_{'_'.join(args.configs)}.md")
     return 0
+
+
+def report(table, out, name):
+    """Print a tuning script's table; write it to ``out / name`` when ``out`` is given."""
+    print(table)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / name).write_text(table)
 
 
 if __name__ == "__main__":

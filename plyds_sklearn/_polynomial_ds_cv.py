@@ -81,13 +81,13 @@ def _fit_candidate(model, params, data, demos, certified):
         # the same objective without the decrease condition: one small
         # least-squares solve; stands in for the certified fit when scoring
         exponents = monomial_exponents(data.Z.shape[1], 1, 2 * params["alpha"])
-        if params["alpha"] not in data.curvature:
+        if params["smoothing"] > 0 and params["alpha"] not in data.curvature:
             data.curvature[params["alpha"]] = curvature_factor(exponents,
                                                                *smoothing_box(data.Z))
         loss = field_loss(data.Z, data.Zdot, data.weights, exponents,
                           output_scale=model._axis_ratio(), smoothing=params["smoothing"],
                           features=data.features, factored_samples=data.factored_samples,
-                          curvature=data.curvature[params["alpha"]])
+                          curvature=data.curvature.get(params["alpha"]))
         model.coef_, model.field_exponents_ = unconstrained_coefficients(loss), exponents
         return None
     with warnings.catch_warnings():

@@ -78,9 +78,19 @@ def test_auto_fold_fits_turn_certified_where_the_certificate_binds(sine, monkeyp
 
     X, y, groups = sine
     monkeypatch.setattr(_polynomial_ds_cv, "BINDING_COST", binding_cost)
+    fit, refitted = _polynomial_ds_cv.fit_certified_field, []
+
+    def recording(*args, **kwargs):
+        if "features" not in kwargs:  # a fit on all the data, not a fold's
+            refitted.append(kwargs["smoothing"])
+        return fit(*args, **kwargs)
+
+    monkeypatch.setattr(_polynomial_ds_cv, "fit_certified_field", recording)
     model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-6, 1e-4], betas=[1], cv=3)
     model.fit(X[groups < 3], y[groups < 3], groups=groups[groups < 3])
     assert model.fold_fits_ == used and model.certificate_.verified
+    # a candidate refitted by the first search is not refitted by the second
+    assert len(refitted) == len(set(refitted)) and model.smoothing_ == refitted[-1]
     fraction = model.cv_results_["certified_fraction"]
     assert np.all(np.isnan(fraction)) if used == "unconstrained" else np.all(fraction == 1)
     # the certificate can only raise the objective (up to the solver's tolerance)
