@@ -152,12 +152,13 @@ class TrainingNoise(BaseEstimator):
         return getattr(fitted, name)
 
 
-def _scoring(stability_starts, dt):
+def _scoring(stability_starts):
     """Velocity errors, and rollout errors from the held-out demonstrations'
-    starts (one set of rollouts for twice each one's duration)."""
+    starts (one set of rollouts for twice each one's duration, at each one's
+    time step)."""
     scoring = {"mse": paper_mse_scorer, "rmse": velocity_rmse_scorer,
                "e_dot": velocity_cosine_scorer}
-    scoring.update({name: make_rollout_scorer(metric, dt=dt) for name, metric in (
+    scoring.update({name: make_rollout_scorer(metric) for name, metric in (
         ("rdtw", "relative_dtw"), ("rollout_mse", "mse"), ("dtw", "dtw"), ("sea", "sea"),
         ("final_error", "final_error"))})
     if stability_starts:
@@ -200,7 +201,7 @@ def evaluate(experiment, method, estimator, motion_name, splits, *, stability_st
         warnings.simplefilter("ignore")  # convergence and fit-failure warnings
         result = cross_validate(
             estimator, X, y, groups=groups, cv=cv,
-            scoring=_scoring(stability_starts, motion.dt),
+            scoring=_scoring(stability_starts),
             return_estimator=True, error_score=np.nan,
             params={"groups": groups} if _takes_groups(estimator) else None,
         )

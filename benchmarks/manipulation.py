@@ -98,9 +98,9 @@ def evaluate(task, method, estimator, data, *, n_splits, n_rollouts, duration, s
         result = cross_validate(
             estimator, data.data, data.target, groups=data.groups, cv=cv,
             scoring={"mse": paper_mse_scorer,
-                     "rollout_mse": make_rollout_scorer("mse", dt=data.dt),
-                     "rollout_dtw": make_rollout_scorer("relative_dtw", dt=data.dt),
-                     "rollout_final": make_rollout_scorer("final_error", dt=data.dt)},
+                     "rollout_mse": make_rollout_scorer("mse"),
+                     "rollout_dtw": make_rollout_scorer("relative_dtw"),
+                     "rollout_final": make_rollout_scorer("final_error")},
             return_train_score=False, return_estimator=True, error_score=np.nan,
             params={"groups": data.groups} if _takes_groups(estimator) else None,
         )

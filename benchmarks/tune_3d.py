@@ -78,7 +78,7 @@ def _split(task, split, configs):
     data = make_manipulation_demos(task, n_demos=50, n_samples=250, random_state=TUNING_SEED)
     splitter = GroupShuffleSplit(n_splits=2, train_size=0.7, random_state=TUNING_SEED)
     train, test = list(splitter.split(data.data, groups=data.groups))[split]
-    held_out = [data.demos[k].pos for k in np.unique(data.groups[test])]
+    held_out = [data.demos[k] for k in np.unique(data.groups[test])]
     rows = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -88,7 +88,8 @@ def _split(task, split, configs):
             groups = ({"groups": data.groups[train]}
                       if isinstance(model, PolynomialDSRegressorCV) else {})
             model.fit(data.data[train], data.target[train], **groups)
-            errors = reproduction_errors(model, held_out, dt=data.dt)
+            errors = reproduction_errors(model, [d.pos for d in held_out],
+                                         dt=[d.t[1] - d.t[0] for d in held_out])
             rows.append({"config": "LPV-DS" if config is None else json.dumps(config),
                          "task": task, "split": split,
                          "rollout_mse": float(np.mean(errors["mse"])),

@@ -22,6 +22,7 @@ from plyds_sklearn.metrics import reproduction_errors
 motion = load_lasa("NShape")
 train = motion.groups < 4
 held_out = [demo.pos for demo in motion.demos[4:]]
+held_out_dt = [demo.t[1] - demo.t[0] for demo in motion.demos[4:]]  # each its own
 models = {
     "PLYDS (defaults)": PolynomialDSRegressor(),
     "PLYDS, no tube prior": PolynomialDSRegressor(tube_width=0.0),
@@ -30,7 +31,7 @@ models = {
 fig, axes = plt.subplots(1, len(models), figsize=(15, 4.5), sharex=True, sharey=True)
 for ax, (name, model) in zip(axes, models.items()):
     model.fit(motion.data[train][::2], motion.target[train][::2])
-    errors = reproduction_errors(model, held_out, dt=motion.dt)
+    errors = reproduction_errors(model, held_out, dt=held_out_dt)
     print(f"{name:22s} relative DTW {np.mean(errors['relative_dtw']):.4f}   rollout MSE "
           f"{np.mean(errors['mse']):8.1f} mm^2   final distance "
           f"{np.max(errors['final_error']):.2f} mm")

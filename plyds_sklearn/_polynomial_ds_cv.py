@@ -19,7 +19,7 @@ from ._core._certified_fit import (
 )
 from ._core._loss_factor import sample_factor
 from ._core._conic import check_solver
-from ._core._folds import demonstration_folds, demonstration_groups, sampling_time
+from ._core._folds import demonstration_folds, demonstration_groups
 from ._core._polynomial import evaluate_monomials, monomial_exponents
 from ._polynomial_ds import PolynomialDSRegressor
 from ._core._smoothness import curvature_factor, smoothing_box
@@ -172,8 +172,8 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         scores what a robot executes: minus the relative DTW error of
         rollouts from each held-out demonstration's start, for twice its
         duration (:func:`~plyds_sklearn.metrics.reproduction_errors`), with
-        the time step estimated from the data
-        (:func:`~plyds_sklearn._core._folds.sampling_time`); segments of a single
+        each demonstration's time step estimated from its data
+        (:func:`~plyds_sklearn.metrics.sample_interval`); segments of a single
         demonstration are rolled out for their own duration.
         ``"rollout_mse"`` scores the same rollouts by minus their
         time-aligned MSE against the held-out demonstrations
@@ -369,15 +369,15 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
                            values("trim_starts", Real, 0, below=1.0),
                            values("smoothings", Real, 0))
 
-    def _scorer(self, X, y, labels):
+    def _scorer(self):
         if self.scoring is None:
             return paper_mse_scorer
         rollout_metrics = {"rollout": "relative_dtw", "rollout_mse": "mse"}
         if isinstance(self.scoring, str) and self.scoring in rollout_metrics:
             # a segment of one demonstration stops short of the target
             horizon = 1.0 if self.single_demonstration_ else 2.0
-            return make_rollout_scorer(rollout_metrics[self.scoring],
-                                       dt=sampling_time(X, y, labels), horizon=horizon)
+            return make_rollout_scorer(rollout_metrics[self.scoring], dt="infer",
+                                       horizon=horizon)
         return check_scoring(self, scoring=self.scoring)
 
     def _base_estimator(self):
@@ -417,7 +417,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
             X, groups, n_blocks=self.n_blocks
         )
         folds = demonstration_folds(X, y, labels, self.cv)
-        scorer = self._scorer(X, y, labels)
+        scorer = self._scorer()
         certified = self._certified_folds()
         self.n_splits_ = len(folds)
         demos = self._normalise(X, y, sample_weight)

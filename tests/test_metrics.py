@@ -13,6 +13,7 @@ from plyds_sklearn.metrics import (
     paper_mse_scorer,
     reproduction_errors,
     rollout_mse,
+    sample_interval,
     split_demonstrations,
     stability_rate,
     swept_error_area,
@@ -175,3 +176,45 @@ def test_rollout_scorers_of_one_scoring_dict_roll_out_once(spiral_demos, monkeyp
     refit = PolynomialDSRegressor(alpha=1).fit(X, y)  # another estimator rolls out anew
     scorers[0](refit, X, y)
     assert len(calls) == 2
+
+
+@pytest.mark.parametrize("name", ["CShape", "DoubleBendedLine", "Sine"])
+def test_sample_interval_recovers_each_demonstrations_time_step(lasa, name):
+    # LASA's demonstrations of one motion are sampled up to 20% apart
+    motion = lasa(name)
+    recorded = np.array([d.t[1] - d.t[0] for d in motion.demos])
+    estimated = np.array([sample_interval(d.pos, d.vel) for d in motion.demos])
+    assert recorded.max() / recorded.min() > 1.1
+    assert_allclose(estimated, recorded, rtol=2e-3)
+    with pytest.raises(ValueError, match="does not move"):
+        sample_interval(np.zeros((5, 2)), np.zeros((5, 2)))
+
+
+def test_reproduction_errors_use_each_demonstrations_time_step(spiral_demos):
+    X, y, groups = spiral_demos
+    model = PolynomialDSRegressor(alpha=1, beta=1, **NO_PRIORS).fit(X, y)
+    # the second demonstration resampled every other step: dt 0.04, half the points
+    demos = [X[groups == 0], X[groups == 1][::2]]
+    errors = reproduction_errors(model, demos, dt=[0.02, 0.04], horizon=1.0)
+    assert [len(p) for p in errors["paths"]] == [len(d) for d in demos]
+    assert np.all(errors["mse"] < 1e-8)  # aligned at each one's own times
+    # one common step misaligns the coarser demonstration
+    common = reproduction_errors(model, demos, dt=0.02, horizon=1.0)
+    assert common["mse"][1] > 1e3 * max(errors["mse"][1], 1e-12)
+    assert common["mse"][0] == pytest.approx(errors["mse"][0], abs=1e-12)
+
+
+def test_rollout_scorer_infers_each_demonstrations_time_step(spiral_demos):
+    X, y, groups = spiral_demos
+    model = PolynomialDSRegressor(alpha=1, beta=1, **NO_PRIORS).fit(X, y)
+    coarse = groups == 1
+    X2 = np.vstack([X[groups == 0], X[coarse][::2]])
+    y2 = np.vstack([y[groups == 0], y[coarse][::2]])
+    inferred = make_rollout_scorer("mse", horizon=1.0)(model, X2, y2)
+    demos = [X[groups == 0], X[coarse][::2]]
+    exact = reproduction_errors(model, demos, dt=[0.02, 0.04], horizon=1.0)
+    assert inferred == pytest.approx(-np.mean(exact["mse"]), abs=1e-6)
+    with pytest.raises(ValueError, match="needs the velocities"):
+        make_rollout_scorer("mse")(model, X2)
+    with pytest.raises(ValueError, match="'infer'"):
+        make_rollout_scorer("mse", dt="auto")

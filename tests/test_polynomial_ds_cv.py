@@ -193,12 +193,6 @@ def test_groups_of_the_wrong_length_are_rejected(sine):
 
 def test_rollout_scoring_chooses_on_held_out_rollouts(sine, lasa):
     X, y, groups = sine
-    # the time step is recovered from positions and velocities
-    from plyds_sklearn._core._folds import sampling_time
-
-    motion = lasa("Sine")
-    assert sampling_time(motion.data, motion.target, motion.groups) == pytest.approx(
-        motion.dt, rel=0.05)  # 2.5% on Sine: its velocities are smoothed
     train = groups < 4
     model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5], betas=[1],
                                     tube_widths=[0.0, 0.05], cv=4, scoring="rollout")
@@ -213,8 +207,7 @@ def test_rollout_scoring_chooses_on_held_out_rollouts(sine, lasa):
 def test_start_trims_scored_on_time_aligned_rollouts(sine, lasa):
     # scoring="rollout_mse": minus the held-out rollouts' time-aligned MSE
     # (Table 1), over a grid of start trims; each trim is its own training set
-    from plyds_sklearn._core._folds import sampling_time
-    from plyds_sklearn.metrics import reproduction_errors
+    from plyds_sklearn.metrics import reproduction_errors, sample_interval
 
     X, y, groups = sine
     train = groups < 4
@@ -233,7 +226,9 @@ def test_start_trims_scored_on_time_aligned_rollouts(sine, lasa):
     params = results["params"][1]
     plain = PolynomialDSRegressor(**params).fit(X[fold_train], y[fold_train])
     held_out = [X[fold_test][groups[fold_test] == g] for g in np.unique(groups[fold_test])]
-    errors = reproduction_errors(plain, held_out, dt=sampling_time(X, y, groups))
+    held_out_y = [y[fold_test][groups[fold_test] == g] for g in np.unique(groups[fold_test])]
+    errors = reproduction_errors(plain, held_out, dt=[
+        sample_interval(x, v) for x, v in zip(held_out, held_out_y)])
     assert results["split0_test_score"][1] == pytest.approx(-np.mean(errors["mse"]), rel=1e-3)
 
     # the refit trims as chosen

@@ -10,7 +10,7 @@ out: the field must bridge it from its neighbours.
 import numpy as np
 from sklearn.model_selection import GroupKFold, check_cv
 
-from ..metrics._trajectories import split_demonstrations
+from ..metrics._trajectories import _interval_moments, split_demonstrations
 
 __all__ = ["demonstration_groups", "demonstration_folds", "sampling_time"]
 
@@ -102,13 +102,11 @@ def demonstration_folds(X, y, labels, cv):
 
 
 def sampling_time(X, y, labels):
-    """The time step of demonstrations, from their positions and velocities.
+    """The typical time step of demonstrations, from their positions and velocities.
 
-    Consecutive samples of a demonstration are ``dt`` apart in time, so
-    ``|x_{k+1} - x_k| = dt |(v_k + v_{k+1}) / 2|`` to second order; the
-    estimate is the median of that ratio over the steps of every
-    demonstration where the motion is faster than a tenth of its top speed
-    (slow steps are dominated by noise).
+    :func:`~plyds_sklearn.metrics.sample_interval`'s least-squares estimate
+    with the steps of every demonstration pooled (steps across two
+    demonstrations left out).
 
     Parameters
     ----------
@@ -129,14 +127,8 @@ def sampling_time(X, y, labels):
     >>> round(sampling_time(X, y, np.zeros(len(t), dtype=int)), 6)
     0.01
     """
-    ratios = []
-    for label in np.unique(labels):
-        index = np.flatnonzero(labels == label)
-        steps = np.linalg.norm(np.diff(X[index], axis=0), axis=1)
-        speeds = np.linalg.norm(0.5 * (y[index][1:] + y[index][:-1]), axis=1)
-        fast = speeds > 0.1 * speeds.max(initial=0.0)
-        ratios.append(steps[fast] / speeds[fast])
-    ratios = np.concatenate(ratios) if ratios else np.zeros(0)
-    if not ratios.size:
+    moments = np.array([_interval_moments(X[labels == label], y[labels == label])
+                        for label in np.unique(labels)]).reshape(-1, 2).sum(axis=0)
+    if not moments[1] > 0:
         raise ValueError("cannot estimate the time step: the demonstrations do not move.")
-    return float(np.median(ratios))
+    return float(moments[0] / moments[1])

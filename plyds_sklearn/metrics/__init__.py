@@ -4,7 +4,8 @@ Velocity errors with scorers for ``scoring=`` (:func:`paper_mse`,
 :func:`velocity_rmse`, :func:`velocity_cosine_error`), rollout errors against
 demonstrations (:func:`dtw_distance`, :func:`swept_error_area`,
 :func:`final_point_error`, :func:`rollout_mse`, :func:`reproduction_errors`,
-:func:`make_rollout_scorer`) and :func:`stability_rate`
+:func:`make_rollout_scorer`, with each demonstration's time step from
+:func:`sample_interval`) and :func:`stability_rate`
 (:func:`make_stability_scorer`).
 """
 
@@ -24,6 +25,7 @@ from ._trajectories import (
     path_length,
     reproduction_errors,
     rollout_mse,
+    sample_interval,
     split_demonstrations,
     stability_rate,
     swept_error_area,
@@ -39,6 +41,7 @@ __all__ = [
     "path_length",
     "reproduction_errors",
     "rollout_mse",
+    "sample_interval",
     "split_demonstrations",
     "stability_rate",
     "swept_error_area",

@@ -8,6 +8,7 @@ from ..utils._sklearn import check_is_fitted
 
 __all__ = [
     "split_demonstrations",
+    "sample_interval",
     "dtw_distance",
     "swept_error_area",
     "final_point_error",
@@ -49,6 +50,56 @@ def split_demonstrations(X, *, jump_factor=20.0):
     typical = np.median(steps[steps > 0]) if np.any(steps > 0) else 1.0
     starts = np.flatnonzero(steps > jump_factor * typical) + 1
     return np.split(np.arange(len(X)), starts)
+
+
+
+def _interval_moments(X, velocities):
+    # the two sums of the least-squares time step: sum <dx_k, v_k> and sum |v_k|^2,
+    # v_k the mean velocity over step k
+    X = np.asarray(X, dtype=float)
+    velocities = np.asarray(velocities, dtype=float)
+    mean_velocity = 0.5 * (velocities[1:] + velocities[:-1])
+    return float(np.sum(np.diff(X, axis=0) * mean_velocity)), float(np.sum(mean_velocity**2))
+
+
+def sample_interval(X, velocities):
+    """The time between consecutive samples of one demonstration, from its data.
+
+    Consecutive samples of a demonstration are ``dt`` apart in time, so
+    ``x_{k+1} - x_k = dt (v_k + v_{k+1}) / 2`` to second order; the estimate
+    is the least-squares ``dt`` over all its steps, which the fast stretches
+    dominate (at rest both sides are noise). Demonstrations of one data set
+    need not share it: LASA's differ by up to 20% within a motion. Measured
+    against the recorded times: within 0.09% on every LASA demonstration,
+    0.1% on the simulated arm's (0.5 mm of noise).
+
+    Parameters
+    ----------
+    X, velocities : array-like of shape (n_samples, n_dims)
+        One demonstration, in time order.
+
+    Returns
+    -------
+    dt : float
+
+    Raises
+    ------
+    ValueError
+        If the demonstration does not move.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plyds_sklearn.metrics import sample_interval
+    >>> t = np.arange(0, 2, 0.01)[:, None]
+    >>> X, V = np.hstack([np.cos(t), np.sin(t)]), np.hstack([-np.sin(t), np.cos(t)])
+    >>> round(sample_interval(X, V), 6)
+    0.01
+    """
+    along, power = _interval_moments(X, velocities)
+    if not power > 0:
+        raise ValueError("cannot estimate the time step: the demonstration does not move.")
+    return along / power
 
 
 def _subsample(curve, max_points):
@@ -232,7 +283,11 @@ def reproduction_errors(estimator, demos, *, dt, horizon=2.0, max_points=200):
     estimator : fitted estimator with ``rollout`` and ``attractor_``
     demos : list of array-like of shape (n_points_i, n_dims)
         Demonstrated positions, sampled every ``dt``.
-    dt : float
+    dt : float or array-like of shape (n_demos,)
+        Time between samples, one for all demonstrations or one each (they
+        may differ: :func:`sample_interval` estimates it from a
+        demonstration's positions and velocities). Each rollout uses its
+        demonstration's, so that time alignment and duration are its own.
     horizon : float, default=2.0
         Rollout duration relative to each demonstration's, at least 1.
     max_points : int, default=200
@@ -260,12 +315,14 @@ def reproduction_errors(estimator, demos, *, dt, horizon=2.0, max_points=200):
         raise ValueError(f"horizon must be at least 1 (the demonstration's duration); "
                          f"got {horizon!r}.")
     demos = [np.asarray(demo, dtype=float) for demo in demos]
+    steps = np.broadcast_to(np.asarray(dt, dtype=float), (len(demos),))
     lengths = np.array([len(demo) for demo in demos])
     paths = [None] * len(demos)
-    for n_points in np.unique(lengths):  # starts of equal length in one rollout
-        same = np.flatnonzero(lengths == n_points)
+    # starts of equal length and time step in one rollout
+    for n_points, step in dict.fromkeys(zip(lengths.tolist(), steps.tolist())):
+        same = np.flatnonzero((lengths == n_points) & (steps == step))
         n_steps = int(np.ceil(horizon * (n_points - 1)))
-        rolled = estimator.rollout(np.stack([demos[i][0] for i in same]), dt=dt,
+        rolled = estimator.rollout(np.stack([demos[i][0] for i in same]), dt=step,
                                    n_steps=max(n_steps, 1))
         for i, path in zip(same, rolled):
             paths[i] = path
@@ -349,13 +406,19 @@ class _LastRollouts:
     def __init__(self):
         self._key, self._errors = None, None
 
-    def errors(self, estimator, X, *, dt, horizon, max_points):
+    def errors(self, estimator, X, y, *, dt, horizon, max_points):
         X = np.ascontiguousarray(X, dtype=float)
+        demos = split_demonstrations(X)
+        if isinstance(dt, str):  # "infer": each demonstration's own
+            if y is None:
+                raise ValueError("a rollout scorer with dt='infer' needs the velocities y "
+                                 "of the demonstrations it scores.")
+            y = np.asarray(y, dtype=float)
+            dt = tuple(sample_interval(X[idx], y[idx]) for idx in demos)
         key = (weakref.ref(estimator), hash(X.tobytes()), X.shape, dt, horizon, max_points)
         if self._key is None or key[1:] != self._key[1:] or self._key[0]() is not estimator:
-            demos = [X[idx] for idx in split_demonstrations(X)]
-            self._errors = reproduction_errors(estimator, demos, dt=dt, horizon=horizon,
-                                               max_points=max_points)
+            self._errors = reproduction_errors(estimator, [X[idx] for idx in demos], dt=dt,
+                                               horizon=horizon, max_points=max_points)
             self._key = key
         return self._errors
 
@@ -363,7 +426,7 @@ class _LastRollouts:
 _LAST_ROLLOUTS = _LastRollouts()
 
 
-def make_rollout_scorer(metric, *, dt, horizon=2.0, max_points=200):
+def make_rollout_scorer(metric, *, dt="infer", horizon=2.0, max_points=200):
     """A scorer (for ``scoring=``) of rollout errors on the held-out demonstrations.
 
     The held-out ``X`` is split into demonstrations by
@@ -375,8 +438,12 @@ def make_rollout_scorer(metric, *, dt, horizon=2.0, max_points=200):
     Parameters
     ----------
     metric : {"dtw", "relative_dtw", "mse", "sea", "final_error"}
-    dt : float
-        Sampling time of the demonstrations.
+    dt : float or "infer", default="infer"
+        Time between samples of the held-out demonstrations. ``"infer"``:
+        each demonstration's own, :func:`sample_interval` of its positions
+        ``X`` and velocities ``y`` (demonstrations of one data set differ:
+        LASA's by up to 20% within a motion, and one common value would
+        misalign the time-aligned ``"mse"`` and shorten some horizons).
     horizon : float, default=2.0
         Rollout duration relative to each demonstration's.
     max_points : int, default=200
@@ -394,17 +461,19 @@ def make_rollout_scorer(metric, *, dt, horizon=2.0, max_points=200):
     >>> sine = load_lasa("Sine", n_demos=3)
     >>> scores = cross_val_score(PolynomialDSRegressor(alpha=2), sine.data, sine.target,
     ...                          groups=sine.groups, cv=GroupKFold(3),
-    ...                          scoring=make_rollout_scorer("final_error", dt=sine.dt))
+    ...                          scoring=make_rollout_scorer("final_error"))
     >>> bool(all(scores > -1.0))  # every held-out rollout ends within 1 mm
     True
     """
     if metric not in ROLLOUT_METRICS:
         raise ValueError(f"metric must be one of {', '.join(map(repr, ROLLOUT_METRICS))}; "
                          f"got {metric!r}.")
+    if isinstance(dt, str) and dt != "infer":
+        raise ValueError(f"dt must be a positive number or 'infer'; got {dt!r}.")
 
     def scorer(estimator, X, y=None):
         estimator = getattr(estimator, "best_estimator_", estimator)  # a search
-        errors = _LAST_ROLLOUTS.errors(estimator, X, dt=dt, horizon=horizon,
+        errors = _LAST_ROLLOUTS.errors(estimator, X, y, dt=dt, horizon=horizon,
                                        max_points=max_points)
         return -float(np.mean(errors[metric]))
 
