@@ -130,7 +130,7 @@ ARM_METRICS = ["arm_rollout_mse", "arm_final_error_mm", "arm_max_final_error_mm"
 def arm_table(rows):
     lines = ["| task | method | " + " | ".join(ARM_METRICS) + " |",
              "|---|---|" + "---|" * len(ARM_METRICS)]
-    for row in rows:
+    for row in sorted(rows, key=lambda r: (r["motion"], r["method"])):
         if "arm_reached" in row:
             cells = [f"{row[m]:.3g}" for m in ARM_METRICS]
             lines.append(f"| {row['motion']} | {row['method']} | " + " | ".join(cells) + " |")
