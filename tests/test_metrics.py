@@ -202,6 +202,8 @@ def test_reproduction_errors_use_each_demonstrations_time_step(spiral_demos):
     common = reproduction_errors(model, demos, dt=0.02, horizon=1.0)
     assert common["mse"][1] > 1e3 * max(errors["mse"][1], 1e-12)
     assert common["mse"][0] == pytest.approx(errors["mse"][0], abs=1e-12)
+    with pytest.raises(ValueError, match="one per demonstration"):
+        reproduction_errors(model, demos, dt=[0.02, 0.04, 0.02])
 
 
 def test_rollout_scorer_infers_each_demonstrations_time_step(spiral_demos):

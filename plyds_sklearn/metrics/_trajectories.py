@@ -52,7 +52,6 @@ def split_demonstrations(X, *, jump_factor=20.0):
     return np.split(np.arange(len(X)), starts)
 
 
-
 def _interval_moments(X, velocities):
     # the two sums of the least-squares time step: sum <dx_k, v_k> and sum |v_k|^2,
     # v_k the mean velocity over step k
@@ -315,7 +314,11 @@ def reproduction_errors(estimator, demos, *, dt, horizon=2.0, max_points=200):
         raise ValueError(f"horizon must be at least 1 (the demonstration's duration); "
                          f"got {horizon!r}.")
     demos = [np.asarray(demo, dtype=float) for demo in demos]
-    steps = np.broadcast_to(np.asarray(dt, dtype=float), (len(demos),))
+    steps = np.asarray(dt, dtype=float)
+    if steps.ndim > 1 or (steps.ndim == 1 and len(steps) != len(demos)):
+        raise ValueError(f"dt must be one time step or one per demonstration ({len(demos)}); "
+                         f"got shape {steps.shape}.")
+    steps = np.broadcast_to(steps, (len(demos),))
     lengths = np.array([len(demo) for demo in demos])
     paths = [None] * len(demos)
     # starts of equal length and time step in one rollout
