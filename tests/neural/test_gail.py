@@ -31,10 +31,12 @@ def test_policy_predicts_bounded_velocities(trained):
 
 
 def test_environment_step_covers_a_demonstration(trained):
-    # horizon steps of the environment last as long as one demonstration
+    # horizon steps of the environment last as long as a training demonstration
+    # (their recorded durations: 2.5 and 3.0 s, sampled 20% apart)
     motion, X, _, model = trained
-    duration = motion.dt * np.sum(motion.groups == 0)
-    assert model.env_dt_ * model.horizon == pytest.approx(duration, rel=0.05)
+    durations = [demo.t[-1] - demo.t[0] for demo in motion.demos[:2]]
+    assert max(durations) / min(durations) > 1.1
+    assert min(durations) <= model.env_dt_ * model.horizon <= max(durations)
 
 
 def test_pickled_policy_predicts_without_torch(trained, monkeypatch):
