@@ -63,6 +63,12 @@ CONFIGS = {
                                      "trim_starts": [0.05, 0.1, 0.2, 0.3],
                                      "smoothings": [1e-6]}}],
     "default": [{}],
+    # the search offered no trim at all too (each demonstration's own time step)
+    "search_trim_none": [{"search": {"scoring": "rollout_mse", "trim_starts": [0.02, 0.05, 0.1],
+                                     "smoothings": [1e-6]}},
+                         {"search": {"scoring": "rollout_mse",
+                                     "trim_starts": [0.0, 0.02, 0.05, 0.1],
+                                     "smoothings": [1e-6]}}],
 }
 
 
