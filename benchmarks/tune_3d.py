@@ -95,7 +95,7 @@ def _split(task, split, configs):
                       if isinstance(model, PolynomialDSRegressorCV) else {})
             model.fit(data.data[train], data.target[train], **groups)
             errors = reproduction_errors(model, [d.pos for d in held_out],
-                                         dt=[d.t[1] - d.t[0] for d in held_out])
+                                         dt=[d.dt for d in held_out])
             rows.append({"config": "LPV-DS" if config is None else json.dumps(config),
                          "task": task, "split": split,
                          "rollout_mse": float(np.mean(errors["mse"])),

@@ -87,7 +87,7 @@ def tuning_folds():
 def _errors(model, motion, validation, X, y, va):
     demos = [motion.demos[k] for k in validation]
     rollouts = reproduction_errors(model, [d.pos for d in demos],
-                                   dt=[d.t[1] - d.t[0] for d in demos])
+                                   dt=[d.dt for d in demos])
     extent = np.ptp(motion.data, axis=0).max()
     return {"mse": paper_mse(y[va], model.predict(X[va])),
             "dtw": float(np.mean(rollouts["relative_dtw"])),

@@ -42,7 +42,7 @@ def evaluate(motion_name, min_speed):
         return float(np.mean(np.sum((m.predict(X[test]) - y[test]) ** 2, axis=1)) / 2)
     held_out = motion.demos[4:]
     errors = reproduction_errors(model, [d.pos for d in held_out],
-                                 dt=[d.t[1] - d.t[0] for d in held_out])
+                                 dt=[d.dt for d in held_out])
     return {"motion": motion_name, "min_speed": min_speed, "cpu_s": round(cpu, 1),
             "mse": round(mse(model), 2), "lpv_mse": round(mse(lpv), 2),
             "stability": stability_rate(model, X, factor=3.0, n_starts=40, random_state=0),

@@ -22,7 +22,7 @@ from plyds_sklearn.metrics import reproduction_errors
 motion = load_lasa("NShape")
 train = motion.groups < 4
 held_out = [demo.pos for demo in motion.demos[4:]]
-held_out_dt = [demo.t[1] - demo.t[0] for demo in motion.demos[4:]]  # each its own
+held_out_dt = [demo.dt for demo in motion.demos[4:]]  # each its own time step
 models = {
     "PLYDS (defaults)": PolynomialDSRegressor(),
     "PLYDS, no tube prior": PolynomialDSRegressor(tube_width=0.0),

@@ -140,7 +140,7 @@ def _run_fit(args, out=None):
     cert = model.certificate_
     held_out = motion.demos[args.n_train:n_demos]
     rollouts = reproduction_errors(model, [d.pos for d in held_out],
-                                   dt=[d.t[1] - d.t[0] for d in held_out])
+                                   dt=[d.dt for d in held_out])
     print(f"PolynomialDSRegressor(alpha={model.alpha_}, beta={model.beta_}, "
           f"lyapunov={args.lyapunov!r}), smoothing {model.smoothing_:.2g}", file=out)
     print(f"fit time           {fit_time:.3f} s", file=out)

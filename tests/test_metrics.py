@@ -180,9 +180,9 @@ def test_rollout_scorers_of_one_scoring_dict_roll_out_once(spiral_demos, monkeyp
 
 @pytest.mark.parametrize("name", ["CShape", "DoubleBendedLine", "Sine"])
 def test_sample_interval_recovers_each_demonstrations_time_step(lasa, name):
-    # LASA's demonstrations of one motion are sampled up to 20% apart
+    # LASA's demonstrations of one motion are not sampled alike (CShape: 1.57x)
     motion = lasa(name)
-    recorded = np.array([d.t[1] - d.t[0] for d in motion.demos])
+    recorded = np.array([d.dt for d in motion.demos])
     estimated = np.array([sample_interval(d.pos, d.vel) for d in motion.demos])
     assert recorded.max() / recorded.min() > 1.1
     assert_allclose(estimated, recorded, rtol=2e-3)

@@ -13,7 +13,10 @@ def demonstrations_bunch(demos, *, return_X_y=False, **fields):
     ----------
     demos : list of Bunch
         One per demonstration, each with ``pos`` and ``vel`` of shape
-        (n_samples_i, n_dims) (and any other per-sample arrays).
+        (n_samples_i, n_dims) (and any other per-sample arrays). One with
+        sample times ``t`` gets ``dt``, its own time step: the demonstrations
+        of one data set need not share it, and a rollout compared with one in
+        time must use it (:func:`~plyds_sklearn.metrics.reproduction_errors`).
     return_X_y : bool, default=False
         Return ``(data, target)`` only.
     **fields
@@ -32,6 +35,9 @@ def demonstrations_bunch(demos, *, return_X_y=False, **fields):
     target = np.vstack([demo.vel for demo in demos])
     if return_X_y:
         return data, target
+    for demo in demos:
+        if "t" in demo:
+            demo.dt = float(demo.t[1] - demo.t[0])
     groups = np.concatenate([np.full(len(demo.pos), i) for i, demo in enumerate(demos)])
     return Bunch(data=data, target=target, groups=groups, demos=list(demos),
                  attractor=np.zeros(data.shape[1]), **fields)

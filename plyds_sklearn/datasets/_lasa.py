@@ -113,9 +113,10 @@ def load_lasa(name, *, n_demos=None, return_X_y=False):
         - ``groups``: ndarray of shape (n_samples,), demonstration index of
           each sample, for :class:`~sklearn.model_selection.GroupKFold`;
         - ``demos``: list of Bunch with ``pos``, ``vel``, ``acc`` (each of
-          shape (1000, 2)) and ``t`` (shape (1000,));
+          shape (1000, 2)), ``t`` (shape (1000,)) and ``dt``, its time step
+          (s);
         - ``dt``: float, the time step stored with the motion (s); the
-          demonstrations' own (from ``t``) differ from it by up to 20%;
+          demonstrations' own differ from it by up to 23%;
         - ``attractor``: ndarray of shape (2,), the target (the origin);
         - ``name``, ``DESCR``: str.
     (data, target) : tuple of ndarray

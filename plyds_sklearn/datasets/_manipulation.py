@@ -188,9 +188,9 @@ def make_manipulation_demos(task, n_demos=50, *, noise=0.5, start_spread=30.0,
         - ``target``: ndarray of the same shape, velocities (mm/s);
         - ``groups``: ndarray of shape (n_demos * n_samples,), demonstration
           index of each sample;
-        - ``demos``: list of Bunch with ``pos``, ``vel`` (n_samples, 3) and
-          ``t`` (n_samples,);
-        - ``dt``: float, the mean time step of the samples (s);
+        - ``demos``: list of Bunch with ``pos``, ``vel`` (n_samples, 3),
+          ``t`` (n_samples,) and ``dt``, its time step (s);
+        - ``dt``: float, the mean of the demonstrations' time steps (s);
         - ``attractor``: ndarray of shape (3,), the origin;
         - ``workspace_map``: :class:`~plyds_sklearn.sim.TaskSpaceMap` from
           these mm to the arm's metres (``run_policy`` uses it);

@@ -68,7 +68,8 @@ def sample_interval(X, velocities):
     ``x_{k+1} - x_k = dt (v_k + v_{k+1}) / 2`` to second order; the estimate
     is the least-squares ``dt`` over all its steps, which the fast stretches
     dominate (at rest both sides are noise). Demonstrations of one data set
-    need not share it: LASA's differ by up to 20% within a motion. Measured
+    need not share it: LASA's differ from their motion's stored step by up to
+    23% (CShape's by 1.57x from one to another). Measured
     against the recorded times: within 0.09% on every LASA demonstration,
     0.1% on the simulated arm's (0.5 mm of noise).
 
@@ -445,7 +446,7 @@ def make_rollout_scorer(metric, *, dt="infer", horizon=2.0, max_points=200):
         Time between samples of the held-out demonstrations. ``"infer"``:
         each demonstration's own, :func:`sample_interval` of its positions
         ``X`` and velocities ``y`` (demonstrations of one data set differ:
-        LASA's by up to 20% within a motion, and one common value would
+        LASA's by up to 23% from their motion's step, and one common value would
         misalign the time-aligned ``"mse"`` and shorten some horizons).
     horizon : float, default=2.0
         Rollout duration relative to each demonstration's.

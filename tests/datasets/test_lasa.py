@@ -17,6 +17,10 @@ def test_bunch_contents(lasa):
     assert_allclose(sine.data[:1000], sine.demos[0].pos)
     assert_allclose(sine.demos[3].pos[-1], sine.attractor, atol=1e-9)
     assert 0 < sine.dt < 0.1
+    # each demonstration's own time step, from its sample times
+    for demo in sine.demos:
+        assert_allclose(np.diff(demo.t), demo.dt, rtol=1e-9)
+    assert len({demo.dt for demo in sine.demos}) > 1
     assert sine.name == "Sine" and "Sine" in sine.DESCR
 
 
