@@ -220,3 +220,17 @@ def test_rollout_scorer_infers_each_demonstrations_time_step(spiral_demos):
         make_rollout_scorer("mse")(model, X2)
     with pytest.raises(ValueError, match="'infer'"):
         make_rollout_scorer("mse", dt="auto")
+
+
+def test_rollout_scorer_aggregates_by_the_worst_demonstration(spiral_demos):
+    X, y, groups = spiral_demos
+    model = PolynomialDSRegressor(alpha=1, beta=1, **NO_PRIORS).fit(X, y)
+    errors = reproduction_errors(model, [X[groups == g] for g in np.unique(groups)],
+                                 dt=0.02, horizon=1.0)
+    worst = make_rollout_scorer("dtw", dt=0.02, horizon=1.0, aggregate="max")
+    mean = make_rollout_scorer("dtw", dt=0.02, horizon=1.0)
+    assert worst(model, X, y) == pytest.approx(-errors["dtw"].max(), rel=1e-12)
+    assert worst(model, X, y) < mean(model, X, y)  # the demonstrations' errors differ
+    assert worst.__name__ == "neg_max_dtw"
+    with pytest.raises(ValueError, match="aggregate"):
+        make_rollout_scorer("dtw", aggregate="median")

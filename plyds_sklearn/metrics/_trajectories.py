@@ -430,12 +430,13 @@ class _LastRollouts:
 _LAST_ROLLOUTS = _LastRollouts()
 
 
-def make_rollout_scorer(metric, *, dt="infer", horizon=2.0, max_points=200):
+def make_rollout_scorer(metric, *, dt="infer", horizon=2.0, max_points=200,
+                        aggregate="mean"):
     """A scorer (for ``scoring=``) of rollout errors on the held-out demonstrations.
 
     The held-out ``X`` is split into demonstrations by
-    :func:`split_demonstrations`; the score is minus the mean ``metric``
-    over them (see :func:`reproduction_errors`). Scorers of several metrics
+    :func:`split_demonstrations`; the score is minus the mean (or the
+    largest) ``metric`` over them (see :func:`reproduction_errors`). Scorers of several metrics
     used together (a ``scoring`` dict) share one set of rollouts: the last
     estimator and data scored are remembered.
 
@@ -451,6 +452,10 @@ def make_rollout_scorer(metric, *, dt="infer", horizon=2.0, max_points=200):
     horizon : float, default=2.0
         Rollout duration relative to each demonstration's.
     max_points : int, default=200
+    aggregate : {"mean", "max"}, default="mean"
+        How the demonstrations' errors make one score: their mean, or the
+        worst of them (e.g. ``"final_error"`` with ``"max"``: whether every
+        held-out rollout reaches the target).
 
     Returns
     -------
@@ -474,14 +479,18 @@ def make_rollout_scorer(metric, *, dt="infer", horizon=2.0, max_points=200):
                          f"got {metric!r}.")
     if isinstance(dt, str) and dt != "infer":
         raise ValueError(f"dt must be a positive number or 'infer'; got {dt!r}.")
+    reducers = {"mean": np.mean, "max": np.max}
+    if aggregate not in reducers:
+        raise ValueError(f"aggregate must be 'mean' or 'max'; got {aggregate!r}.")
+    reduce = reducers[aggregate]
 
     def scorer(estimator, X, y=None):
         estimator = getattr(estimator, "best_estimator_", estimator)  # a search
         errors = _LAST_ROLLOUTS.errors(estimator, X, y, dt=dt, horizon=horizon,
                                        max_points=max_points)
-        return -float(np.mean(errors[metric]))
+        return -float(reduce(errors[metric]))
 
-    scorer.__name__ = f"neg_{metric}"
+    scorer.__name__ = f"neg_{metric}" if aggregate == "mean" else f"neg_max_{metric}"
     return scorer
 
 
