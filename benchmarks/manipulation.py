@@ -4,18 +4,19 @@ For each task (prolonged sine, root parabola, pick and place), 50
 demonstrations are recorded on the simulated Franka Panda
 (:func:`plyds_sklearn.datasets.make_manipulation_demos`). Each method is
 scored by ``cross_validate`` over random splits of whole demonstrations
-(``GroupShuffleSplit``, 70 % train), mean +- std over splits: the paper's
-Table 1 metric, the rollout reproduction MSE (the policy rolled out from
-each held-out demonstration's start and compared with it point by point in
-time, :func:`plyds_sklearn.metrics.rollout_mse`), the held-out velocity MSE
-``1/(2N) sum |error|^2``, the rollouts' relative DTW and final error, and the
-fit time. PLYDS runs with its defaults, PLYDS-CV chooses its degree and
-smoothing by its own ``GroupKFold`` over the training demonstrations, SEDS
-and LPV-DS their components by BIC. The policies fitted on the first split
-are then executed on the arm, closed loop, from held-out demonstration
-starts: the rollout MSE of the end-effector path against the demonstration
-(time-aligned), final distance to the target, whether it came within 1 cm,
-the DTW distance, and the same after a push.
+(``GroupShuffleSplit``, 70 % train), mean +- std over splits. The paper's
+Table 1 metric is the policy rollout reproduction MSE in PyBullet: each
+fitted policy drives the arm closed loop from every held-out
+demonstration's start, and the end-effector path is compared with the
+demonstration point by point in time (:func:`plyds_sklearn.metrics.rollout_mse`),
+with its relative DTW, final distance to the target and whether it came
+within 1 cm. The same is reported for the plain rollout of the field (no
+arm), beside the held-out velocity MSE ``1/(2N) sum |error|^2`` and the fit
+time. Rollouts last twice the demonstration's duration; the worst final
+distance of a split is given in % of the data's extent. On the first split a
+few starts are also run with a push. PLYDS runs with its defaults,
+PLYDS-CV chooses its degree and smoothing by its own ``GroupKFold`` over
+the training demonstrations, SEDS and LPV-DS their components by BIC.
 
 Run from the repository root::
 
@@ -36,6 +37,7 @@ from plyds_sklearn.metrics import (
     dtw_distance,
     make_rollout_scorer,
     paper_mse_scorer,
+    path_length,
     rollout_mse,
 )
 
@@ -59,38 +61,55 @@ def _time_aligned(times, path, demo):
     return np.column_stack([np.interp(t, times, path[:, k]) for k in range(path.shape[1])])
 
 
-def arm_figures(model, data, test_demos, *, duration):
-    """Arm figures of a fitted policy from held-out starts, plain and pushed (one arm)."""
-    from plyds_sklearn.sim import PandaArm, Push, run_policy
+def arm_figures(model, data, test_demos, *, horizon):
+    """Table 1 on the arm: the fitted policy executed closed loop from each
+    held-out demonstration's start for ``horizon`` times its duration."""
+    from plyds_sklearn.sim import PandaArm, run_policy
 
     model = getattr(model, "best_estimator_", model)
-    plain, pushed = [], []
-    with PandaArm() as arm:
-        for demo in test_demos:
-            start = data.demos[demo].pos[0]
-            plain.append(run_policy(model, start, arm=arm, task_map=data.workspace_map,
-                                    duration=duration))
-            pushed.append(run_policy(model, start, arm=arm, task_map=data.workspace_map,
-                                     duration=duration,
-                                     pushes=[Push(time=2.0, displacement=PUSH)]))
-    final_mm = 1e3 * np.array([r.final_error for r in plain])
     demos = [data.demos[d] for d in test_demos]
+    with PandaArm() as arm:
+        plain = [run_policy(model, demo.pos[0], arm=arm, task_map=data.workspace_map,
+                            duration=horizon * (demo.t[-1] - demo.t[0]))
+                 for demo in demos]
+    final_mm = 1e3 * np.array([r.final_error for r in plain])
     return {
         "arm_rollout_mse": float(np.mean([
             rollout_mse(_time_aligned(r.time, r.policy_position, demo), demo.pos)
             for r, demo in zip(plain, demos)])),
         "arm_final_error_mm": float(final_mm.mean()),
-        "arm_max_final_error_mm": float(final_mm.max()),
+        "arm_worst_final_pct": float(100 * final_mm.max() / _extent_mm(data)),
         "arm_reached": float(np.mean([r.reached for r in plain])),
-        "arm_dtw": float(np.mean([dtw_distance(r.policy_position, data.demos[d].pos)
-                                  for r, d in zip(plain, test_demos)])),
-        "pushed_reached": float(np.mean([r.recovered for r in pushed])),
-        "pushed_max_final_error_mm": float(1e3 * max(r.final_error for r in pushed)),
+        "arm_rdtw": float(np.mean([
+            dtw_distance(r.policy_position, demo.pos, max_points=200)
+            / min(200, len(demo.pos)) / path_length(demo.pos)
+            for r, demo in zip(plain, demos)])),
     }
 
 
-def evaluate(task, method, estimator, data, *, n_splits, n_rollouts, duration, seed):
-    """Rows of one (task, method): one per split, arm figures on split 0."""
+def pushed_figures(model, data, test_demos, *, duration):
+    """The policy on the arm from held-out starts, pushed 8 cm sideways after 2 s."""
+    from plyds_sklearn.sim import PandaArm, Push, run_policy
+
+    model = getattr(model, "best_estimator_", model)
+    with PandaArm() as arm:
+        pushed = [run_policy(model, data.demos[d].pos[0], arm=arm,
+                             task_map=data.workspace_map, duration=duration,
+                             pushes=[Push(time=2.0, displacement=PUSH)])
+                  for d in test_demos]
+    return {"pushed_recovered": float(np.mean([r.recovered for r in pushed])),
+            "pushed_max_final_error_mm": float(1e3 * max(r.final_error for r in pushed))}
+
+
+def _extent_mm(data):
+    # the data's range: its largest extent along an axis (the demonstrations are in mm)
+    return float(np.ptp(data.data, axis=0).max())
+
+
+def evaluate(task, method, estimator, data, *, n_splits, n_pushed, push_duration, horizon,
+             seed):
+    """Rows of one (task, method), one per split: plain rollouts and the arm
+    from every held-out start; pushes on split 0."""
     splitter = GroupShuffleSplit(n_splits=n_splits, test_size=0.3, random_state=seed)
     cv = list(splitter.split(data.data, groups=data.groups))
     with warnings.catch_warnings():
@@ -98,9 +117,11 @@ def evaluate(task, method, estimator, data, *, n_splits, n_rollouts, duration, s
         result = cross_validate(
             estimator, data.data, data.target, groups=data.groups, cv=cv,
             scoring={"mse": paper_mse_scorer,
-                     "rollout_mse": make_rollout_scorer("mse"),
-                     "rollout_dtw": make_rollout_scorer("relative_dtw"),
-                     "rollout_final": make_rollout_scorer("final_error")},
+                     "rollout_mse": make_rollout_scorer("mse", horizon=horizon),
+                     "rollout_dtw": make_rollout_scorer("relative_dtw", horizon=horizon),
+                     "rollout_final": make_rollout_scorer("final_error", horizon=horizon),
+                     "rollout_worst_final": make_rollout_scorer(
+                         "final_error", horizon=horizon, aggregate="max")},
             return_train_score=False, return_estimator=True, error_score=np.nan,
             params={"groups": data.groups} if _takes_groups(estimator) else None,
         )
@@ -112,27 +133,35 @@ def evaluate(task, method, estimator, data, *, n_splits, n_rollouts, duration, s
                "test_rollout_mse": -float(result["test_rollout_mse"][i]),
                "test_rollout_dtw": -float(result["test_rollout_dtw"][i]),
                "test_rollout_final": -float(result["test_rollout_final"][i]),
+               "test_worst_final_pct": -100 * float(result["test_rollout_worst_final"][i])
+               / _extent_mm(data),
                "certified": _certified(result["estimator"][i])}
         if np.isnan(row["test_mse"]):
             row["status"] = "failed"
-        if i == 0 and row["status"] == "ok":
-            test_demos = np.unique(data.groups[test_idx])[:n_rollouts]
-            row.update(arm_figures(result["estimator"][i], data, test_demos,
-                                   duration=duration))
+        if row["status"] == "ok":
+            test_demos = np.unique(data.groups[test_idx])
+            model = result["estimator"][i]
+            row.update(arm_figures(model, data, test_demos, horizon=horizon))
+            if i == 0:
+                row.update(pushed_figures(model, data, test_demos[:n_pushed],
+                                          duration=push_duration))
         rows.append(row)
     return rows
 
 
-ARM_METRICS = ["arm_rollout_mse", "arm_final_error_mm", "arm_max_final_error_mm", "arm_reached", "arm_dtw",
-               "pushed_reached", "pushed_max_final_error_mm"]
+PLAIN_METRICS = ["test_rollout_mse", "test_mse", "test_rollout_dtw", "test_rollout_final",
+                 "test_worst_final_pct", "fit_time"]
+ARM_METRICS = ["arm_rollout_mse", "arm_rdtw", "arm_final_error_mm", "arm_worst_final_pct",
+               "arm_reached"]
+PUSHED_METRICS = ["pushed_recovered", "pushed_max_final_error_mm"]
 
 
-def arm_table(rows):
-    lines = ["| task | method | " + " | ".join(ARM_METRICS) + " |",
-             "|---|---|" + "---|" * len(ARM_METRICS)]
+def pushed_table(rows):
+    lines = ["| task | method | " + " | ".join(PUSHED_METRICS) + " |",
+             "|---|---|" + "---|" * len(PUSHED_METRICS)]
     for row in sorted(rows, key=lambda r: (r["motion"], r["method"])):
-        if "arm_reached" in row:
-            cells = [f"{row[m]:.3g}" for m in ARM_METRICS]
+        if "pushed_recovered" in row:
+            cells = [f"{row[m]:.3g}" for m in PUSHED_METRICS]
             lines.append(f"| {row['motion']} | {row['method']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -179,9 +208,12 @@ def main(argv=None):
                         help="samples per demonstration (default 250; the paper's "
                              "recordings have 1000)")
     parser.add_argument("--n-splits", type=int, default=5)
-    parser.add_argument("--n-rollouts", type=int, default=5,
-                        help="held-out starts run on the arm per method (split 0)")
-    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--horizon", type=float, default=2.0,
+                        help="rollouts (plain and on the arm) last this many times the "
+                             "held-out demonstration's duration")
+    parser.add_argument("--n-pushed", type=int, default=5,
+                        help="held-out starts of split 0 run on the arm with a push")
+    parser.add_argument("--push-duration", type=float, default=20.0)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--n-jobs", type=int, default=1)
     parser.add_argument("--quick", action="store_true",
@@ -192,12 +224,12 @@ def main(argv=None):
                         help="only rebuild the tables from <out>/manipulation.csv (no figure)")
     args = parser.parse_args(argv)
     if args.quick:
-        args.n_demos, args.n_samples, args.n_splits, args.n_rollouts = 6, 100, 1, 1
-        args.duration = 10.0
+        args.n_demos, args.n_samples, args.n_splits, args.n_pushed = 6, 100, 1, 1
+        args.push_duration = 10.0
 
     start = perf_counter()
     if args.from_csv:
-        # arm figures are on split 0 only: the other rows have them empty
+        # pushes are on split 0 only: the other rows have them empty
         rows = [{key: value for key, value in row.items() if value != ""}
                 for row in read_rows(args.out / "manipulation.csv")]
         args.no_plot = True
@@ -208,25 +240,35 @@ def main(argv=None):
                                                   random_state=args.seed)
                     for task in args.tasks}
         jobs = [delayed(evaluate)(task, method, estimators[method], datasets[task],
-                                  n_splits=args.n_splits, n_rollouts=args.n_rollouts,
-                                  duration=args.duration, seed=args.seed)
+                                  n_splits=args.n_splits, n_pushed=args.n_pushed,
+                                  push_duration=args.push_duration, horizon=args.horizon,
+                                  seed=args.seed)
                 for task in args.tasks for method in args.methods]
         rows = [row for rows in Parallel(n_jobs=args.n_jobs)(jobs) for row in rows]
     elapsed = perf_counter() - start
-    table = summarise(rows, ["test_rollout_mse", "test_mse", "test_rollout_dtw",
-                             "test_rollout_final", "fit_time"])
-    arm = arm_table(rows)
+    plain = summarise(rows, PLAIN_METRICS)
+    arm = summarise(rows, ARM_METRICS)
     write_csv(rows, args.out / "manipulation.csv")
+    horizon = f"{args.horizon:g} times the demonstration's duration"
     text = (f"# Manipulation tasks on the simulated arm (Table 1 protocol)\n\n"
             f"{args.n_demos} demonstrations x {args.n_samples} samples per task, "
-            f"{args.n_splits} splits (70 % train). test_rollout_mse: the paper's Table 1 "
-            f"metric, rollouts from the held-out demonstrations' starts compared with "
-            f"them point by point in time, 1/(2N) sum |error|^2 in mm^2; test_mse: "
-            f"velocity MSE in (mm/s)^2; test_rollout_dtw: relative DTW (mean matched "
-            f"distance / path length) of rollouts for twice the demonstration's "
-            f"duration; test_rollout_final: their final distance to the target (mm); "
-            f"fit time in s.\n\n{table}\n## On the arm (split 0, {args.n_rollouts} held-out "
-            f"starts, {args.duration:g} s; pushed: {PUSH} m after 2 s)\n\n{arm}")
+            f"{args.n_splits} splits (70 % train); every held-out demonstration's start "
+            f"is rolled out, each for {horizon}, in the plain rollout and on the arm.\n\n"
+            f"## Table 1 on the arm (the paper's: policy rollout reproduction MSE in PyBullet)"
+            f"\n\nThe policy drives the simulated arm closed loop (commanded speed capped at "
+            f"twice the fastest demonstrated); arm_rollout_mse: its end-effector path "
+            f"compared with the demonstration point by point in time, 1/(2N) sum |error|^2 "
+            f"in mm^2; arm_rdtw: relative DTW (mean matched distance / path length); "
+            f"arm_final_error_mm: distance to the target at the end; arm_worst_final_pct: "
+            f"the largest of a split's, in % of the data's extent; arm_reached: fraction "
+            f"within 1 cm.\n\n{arm}\n"
+            f"## The plain rollout (the fitted field integrated, no arm)\n\n"
+            f"test_rollout_mse: the same time-aligned metric; test_mse: velocity MSE in "
+            f"(mm/s)^2; test_rollout_dtw: relative DTW; test_rollout_final: final distance "
+            f"to the target (mm); test_worst_final_pct: the largest of a split's, in % of "
+            f"the data's extent; fit time in s.\n\n{plain}\n"
+            f"## Pushed on the arm (split 0, {args.n_pushed} held-out starts, "
+            f"{args.push_duration:g} s; {PUSH} m after 2 s)\n\n{pushed_table(rows)}")
     (args.out / "manipulation.md").write_text(text)
     print(text)
     figures = [] if args.no_plot else [plot_paths(datasets, args.out, quick=args.quick)]

@@ -136,14 +136,21 @@ def test_quick_manipulation_protocol_runs_policies_on_the_arm(lasa_benchmark, tm
     rows = list(csv.DictReader(open(tmp_path / "manipulation.csv")))
     assert {r["method"] for r in rows} == {"PLYDS", "LPV-DS"}
     assert all(r["status"] == "ok" and r["certified"] == "True" for r in rows)
+    from plyds_sklearn.datasets import make_manipulation_demos
+
+    extent = float(np.ptp(make_manipulation_demos(
+        "pick_and_place", n_demos=6, n_samples=100, random_state=0).data, axis=0).max())
     for row in rows:  # the arm ran each policy, plain and pushed
         assert 0.0 <= float(row["arm_reached"]) <= 1.0
         assert float(row["arm_final_error_mm"]) >= 0.0
         assert float(row["pushed_max_final_error_mm"]) >= 0.0
         # the paper's Table 1 metric, in the plain rollout and on the arm
         assert float(row["test_rollout_mse"]) > 0 and float(row["arm_rollout_mse"]) > 0
+        # the worst held-out rollout's final distance, at least the mean's
+        assert (float(row["test_worst_final_pct"]) * extent / 100
+                >= float(row["test_rollout_final"]) * (1 - 1e-9))
     table = (tmp_path / "manipulation.md").read_text()
-    assert "| pick_and_place | PLYDS |" in table and "On the arm" in table
+    assert "| pick_and_place | PLYDS |" in table and "Table 1 on the arm" in table
 
 
 def test_quick_safety_benchmark_keeps_every_rollout_safe(lasa_benchmark, tmp_path, capsys):
