@@ -34,10 +34,9 @@ from sklearn.model_selection import GroupShuffleSplit, cross_validate
 
 from plyds_sklearn.datasets import make_manipulation_demos, manipulation_task_names
 from plyds_sklearn.metrics import (
-    dtw_distance,
     make_rollout_scorer,
     paper_mse_scorer,
-    path_length,
+    relative_dtw_distance,
     rollout_mse,
 )
 
@@ -80,10 +79,8 @@ def arm_figures(model, data, test_demos, *, horizon):
         "arm_final_error_mm": float(final_mm.mean()),
         "arm_worst_final_pct": float(100 * final_mm.max() / _extent_mm(data)),
         "arm_reached": float(np.mean([r.reached for r in plain])),
-        "arm_rdtw": float(np.mean([
-            dtw_distance(r.policy_position, demo.pos, max_points=200)
-            / min(200, len(demo.pos)) / path_length(demo.pos)
-            for r, demo in zip(plain, demos)])),
+        "arm_rdtw": float(np.mean([relative_dtw_distance(r.policy_position, demo.pos)
+                                   for r, demo in zip(plain, demos)])),
     }
 
 

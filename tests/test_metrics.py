@@ -11,6 +11,8 @@ from plyds_sklearn.metrics import (
     make_rollout_scorer,
     paper_mse,
     paper_mse_scorer,
+    path_length,
+    relative_dtw_distance,
     reproduction_errors,
     rollout_mse,
     sample_interval,
@@ -234,3 +236,15 @@ def test_rollout_scorer_aggregates_by_the_worst_demonstration(spiral_demos):
     assert worst.__name__ == "neg_max_dtw"
     with pytest.raises(ValueError, match="aggregate"):
         make_rollout_scorer("dtw", aggregate="median")
+
+
+def test_relative_dtw_is_the_dtw_per_matched_point_and_path_length(spiral_demos):
+    X, y, groups = spiral_demos
+    model = PolynomialDSRegressor(alpha=1, beta=1, **NO_PRIORS).fit(X, y)
+    demos = [X[groups == g] for g in np.unique(groups)]
+    errors = reproduction_errors(model, demos, dt=0.02, max_points=50)
+    for path, demo, dtw, relative in zip(errors["paths"], demos, errors["dtw"],
+                                         errors["relative_dtw"]):
+        value = relative_dtw_distance(path, demo, max_points=50)
+        assert value == pytest.approx(relative, rel=1e-12)
+        assert value == pytest.approx(dtw / 50 / path_length(demo), rel=1e-12)

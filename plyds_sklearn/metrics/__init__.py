@@ -2,7 +2,8 @@
 
 Velocity errors with scorers for ``scoring=`` (:func:`paper_mse`,
 :func:`velocity_rmse`, :func:`velocity_cosine_error`), rollout errors against
-demonstrations (:func:`dtw_distance`, :func:`swept_error_area`,
+demonstrations (:func:`dtw_distance`, :func:`relative_dtw_distance`,
+:func:`swept_error_area`,
 :func:`final_point_error`, :func:`rollout_mse`, :func:`reproduction_errors`,
 :func:`make_rollout_scorer`, with each demonstration's time step from
 :func:`sample_interval`) and :func:`stability_rate`
@@ -23,6 +24,7 @@ from ._trajectories import (
     make_rollout_scorer,
     make_stability_scorer,
     path_length,
+    relative_dtw_distance,
     reproduction_errors,
     rollout_mse,
     sample_interval,
@@ -39,6 +41,7 @@ __all__ = [
     "paper_mse",
     "paper_mse_scorer",
     "path_length",
+    "relative_dtw_distance",
     "reproduction_errors",
     "rollout_mse",
     "sample_interval",

@@ -140,6 +140,41 @@ def dtw_distance(path, reference, *, max_points=200):
     return float(similaritymeasures.dtw(path, reference)[0])
 
 
+def _dtw_scale(reference, max_points):
+    # what turns a DTW distance into a mean matched distance per path length
+    return min(max_points, len(reference)) * max(path_length(reference), 1e-300)
+
+
+def relative_dtw_distance(path, reference, *, max_points=200):
+    """:func:`dtw_distance` as a fraction of the demonstration's length.
+
+    The DTW distance divided by the number of reference points it matched
+    (at most ``max_points``) and by the reference's :func:`path_length`: the
+    mean matched distance relative to the motion's length, comparable across
+    motions and units.
+
+    Parameters
+    ----------
+    path, reference : array-like of shape (n_points, n_dims)
+    max_points : int, default=200
+
+    Returns
+    -------
+    distance : float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plyds_sklearn.metrics import relative_dtw_distance
+    >>> line = np.column_stack([np.linspace(0, 1, 50), np.zeros(50)])
+    >>> round(relative_dtw_distance(line + [0, 0.1], line), 6)
+    0.1
+    """
+    reference = np.asarray(reference, dtype=float)
+    return dtw_distance(path, reference, max_points=max_points) / _dtw_scale(reference,
+                                                                              max_points)
+
+
 def _triangle_areas(a, b, c):
     # |(b - a) x (c - a)| / 2 in any dimension, through the Gram determinant
     u, v = b - a, c - a
@@ -269,9 +304,9 @@ def reproduction_errors(estimator, demos, *, dt, horizon=2.0, max_points=200):
 
     - ``"dtw"``: :func:`dtw_distance` of the whole rollout and the
       demonstration, both subsampled to ``max_points`` points;
-    - ``"relative_dtw"``: that divided by ``max_points`` and by the
-      demonstration's :func:`path_length` (a mean matched distance as a
-      fraction of the motion's length, comparable across motions);
+    - ``"relative_dtw"``: :func:`relative_dtw_distance`, that divided by the
+      points matched and by the demonstration's :func:`path_length` (a mean
+      matched distance as a fraction of the motion's length);
     - ``"mse"``: :func:`rollout_mse`, time-aligned over the demonstration's
       duration (the paper's Table 1 metric);
     - ``"sea"``: :func:`swept_error_area` over the demonstration's duration;
@@ -335,9 +370,7 @@ def reproduction_errors(estimator, demos, *, dt, horizon=2.0, max_points=200):
         dtw = dtw_distance(path, demo, max_points=max_points)
         aligned = path[: len(demo)]
         out["dtw"].append(dtw)
-        out["relative_dtw"].append(
-            dtw / min(max_points, len(demo)) / max(path_length(demo), 1e-300)
-        )
+        out["relative_dtw"].append(dtw / _dtw_scale(demo, max_points))
         out["mse"].append(rollout_mse(path, demo))
         out["sea"].append(swept_error_area(aligned, demo))
         out["final_error"].append(float(np.linalg.norm(path[-1] - estimator.attractor_)))
