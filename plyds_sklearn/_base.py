@@ -11,10 +11,12 @@ import warnings
 
 import numpy as np
 
+from ._core._demonstrations import recover_demonstrations
 from ._core._rollout import check_rollout_arguments, rk4_rollout
+from ._core._targets import demonstration_warnings, final_positions, resolve_attractor
 from .utils._sklearn import check_is_fitted, validate_data
 
-__all__ = ["DynamicalSystemMixin", "rms_speed", "unchecked_velocity"]
+__all__ = ["DynamicalSystemMixin", "check_velocity_shape", "rms_speed", "unchecked_velocity"]
 
 
 def unchecked_velocity(estimator):
@@ -26,6 +28,18 @@ def unchecked_velocity(estimator):
     if isinstance(estimator, DynamicalSystemMixin):
         return estimator._velocity
     return estimator.predict
+
+
+def check_velocity_shape(X, y):
+    """``y`` as an array of ``X``'s shape (a vector for 1-D ``X``), or a ValueError."""
+    if y.ndim == 1 and X.shape[1] == 1:
+        y = y.reshape(-1, 1)
+    if y.shape != X.shape:
+        raise ValueError(
+            "y must have the same shape as X (one velocity per position); got "
+            f"X {X.shape} and y {y.shape}."
+        )
+    return y
 
 
 def rms_speed(velocities, weights):
@@ -75,49 +89,40 @@ class DynamicalSystemMixin:
         tags.target_tags.single_output = False
         return tags
 
-    def _validate_demonstrations(self, X, y, sample_weight=None):
-        """Validate (X, y), set the normalisation, return ``(Z, Zdot, weights)``."""
+    def _validate_demonstrations(self, X, y, sample_weight=None, groups=None):
+        """Validate (X, y), set the normalisation; return ``(Z, Zdot, weights, demos)``.
+
+        ``demos`` are the demonstrations' rows in time order
+        (:func:`~plyds_sklearn._core._demonstrations.recover_demonstrations`:
+        from ``groups``, else found in the data, in any row order).
+        """
         X, y = validate_data(
             self, X, y, multi_output=True, y_numeric=True, ensure_min_samples=2,
             dtype=np.float64,
         )
-        if y.ndim == 1 and X.shape[1] == 1:
-            y = y.reshape(-1, 1)
-        if y.shape != X.shape:
-            raise ValueError(
-                "y must have the same shape as X (one velocity per position); got "
-                f"X {X.shape} and y {y.shape}."
-            )
+        y = check_velocity_shape(X, y)
         speeds = np.linalg.norm(y, axis=1)
         if not np.any(speeds > 0):
             raise ValueError(
                 "y (the velocities) is zero everywhere: there is no motion to learn."
             )
         weights = self._validate_sample_weight(sample_weight, X.shape[0])
-
-        if self.attractor is None:
-            attractor = np.zeros(X.shape[1])
-        else:
-            attractor = np.asarray(self.attractor, dtype=float).ravel()
-            if attractor.shape != (X.shape[1],) or not np.all(np.isfinite(attractor)):
-                raise ValueError(
-                    f"attractor must be a finite point with {X.shape[1]} coordinates "
-                    f"(one per column of X); got {self.attractor!r}."
-                )
-        scale = float(np.max(np.abs(X - attractor)))
-        if not scale > 0:
-            raise ValueError(
-                "every position in X is at the attractor: there is no motion to learn."
-            )
         if not np.any(np.ptp(X, axis=0) > 0):
             raise ValueError(
                 "every position in X is the same point: a velocity field cannot be "
                 "learned from one position (the demonstrations do not move)."
             )
+        demos, _ = recover_demonstrations(X, y, groups)
+        attractor = resolve_attractor(self.attractor, final_positions(X, y, demos),
+                                      X.shape[1])
+        # positive: X is not one point
+        scale = float(np.max(np.abs(X - attractor)))
+        for message in demonstration_warnings(X, y, demos, attractor):
+            warnings.warn(message, UserWarning, stacklevel=3)
         self.attractor_ = attractor
         self.scale_ = scale
         self.max_demo_speed_ = float(speeds.max())
-        return (X - attractor) / scale, y / scale, weights
+        return (X - attractor) / scale, y / scale, weights, demos
 
     @staticmethod
     def _validate_sample_weight(sample_weight, n_samples):

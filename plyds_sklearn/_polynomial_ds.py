@@ -15,12 +15,7 @@ from ._core._lyapunov import lyapunov_gradients, lyapunov_values
 from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
 from ._core._smoothness import default_smoothing
 from ._core._sos import default_degrees, unverified_certificate
-from ._core._tube import (
-    corrective_samples,
-    default_lead_in,
-    lead_in_samples,
-    start_transient_mask,
-)
+from ._core._tube import default_lead_in, prior_samples
 from .exceptions import CertificateError
 from .utils._sklearn import Interval, StrOptions, _fit_context, check_is_fitted
 
@@ -118,9 +113,15 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     lyapunov : {"learned", "quadratic"}, default="learned"
         ``"learned"`` fits ``V`` to the data (see Notes); ``"quadratic"`` fixes
         ``V = |x - attractor|^2`` (the SEDS-like special case).
-    attractor : array-like of shape (n_dims,), default=None
-        The target the motion converges to, in the units of ``X``; ``None``
-        means the origin.
+    attractor : "auto", array-like of shape (n_dims,) or None, default="auto"
+        The target the motion converges to, in the units of ``X``:
+        ``"auto"`` is the mean of the demonstrations' final positions (as
+        LPV-DS does; the demonstrations come from ``groups`` or are found in
+        the data, :func:`~plyds_sklearn._core._demonstrations.recover_demonstrations`),
+        an array is used as given, ``None`` is the origin. ``fit`` warns when
+        the demonstrations do not slow down near it, come to rest elsewhere,
+        or imply a different time scale on different axes
+        (:func:`~plyds_sklearn._core._targets.demonstration_warnings`).
     lambda1 : float, default=0.0
         Weight of the L1 norm of the coefficients (elastic net).
     lambda2 : float, default=0.0
@@ -312,7 +313,8 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     >>> import numpy as np
     >>> from plyds_sklearn import PolynomialDSRegressor
     >>> X = np.random.default_rng(0).uniform(-1, 1, size=(200, 2))
-    >>> model = PolynomialDSRegressor(alpha=1).fit(X, -X)
+    >>> # samples of a known field, not demonstrations: its equilibrium is given
+    >>> model = PolynomialDSRegressor(alpha=1, attractor=[0.0, 0.0]).fit(X, -X)
     >>> model.certificate_.verified
     True
     >>> np.round(model.predict([[0.5, 0.0]]), 1) + 0.0
@@ -323,7 +325,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         "alpha": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"})],
         "beta": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"})],
         "lyapunov": [StrOptions({"learned", "quadratic"})],
-        "attractor": ["array-like", None],
+        "attractor": ["array-like", StrOptions({"auto"}), None],
         "lambda1": [Interval(Real, 0, None, closed="left")],
         "lambda2": [Interval(Real, 0, None, closed="left")],
         "smoothing": [Interval(Real, 0, None, closed="left"), StrOptions({"auto"})],
@@ -345,7 +347,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         beta="auto",
         *,
         lyapunov="learned",
-        attractor=None,
+        attractor="auto",
         lambda1=0.0,
         lambda2=0.0,
         smoothing="auto",
@@ -379,17 +381,27 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         self.on_uncertified = on_uncertified
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y, sample_weight=None):
+    def fit(self, X, y, sample_weight=None, groups=None):
         """Fit the field and prove its global stability.
 
         Parameters
         ----------
         X : array-like of shape (n_samples, n_dims)
-            Demonstrated positions.
+            Demonstrated positions, rows in any order.
         y : array-like of shape (n_samples, n_dims)
             Demonstrated velocities, one per position.
         sample_weight : array-like of shape (n_samples,), default=None
             Weights of the samples in the loss (and in the data V-step).
+        groups : array-like of shape (n_samples,), default=None
+            The demonstration of each sample. ``None`` finds the
+            demonstrations in the data: rows in recording order are split
+            where the positions jump, rows in any other order are chained
+            along their velocities
+            (:func:`~plyds_sklearn._core._demonstrations.recover_demonstrations`).
+            Either way the result does not depend on the order of the rows.
+            In a :class:`~sklearn.model_selection.GridSearchCV` or
+            ``cross_validate``, ``set_fit_request(groups=True)`` (with
+            scikit-learn's metadata routing enabled) passes them on.
 
         Returns
         -------
@@ -405,10 +417,11 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
             The certificate did not verify (unless ``on_uncertified="warn"``).
         """
         check_solver(self.solver, self.solver_options)
-        demos = self._normalise(X, y, sample_weight)
+        demos = self._normalise(X, y, sample_weight, groups)
         alpha, beta = default_degrees(self.n_features_in_, self.alpha, self.beta)
         self._check_margin(beta)
-        smoothing = default_smoothing(demos[0]) if self.smoothing == "auto" else self.smoothing
+        smoothing = (default_smoothing(len(demos[3])) if self.smoothing == "auto"
+                     else self.smoothing)
         Z, Zdot, weights = self._training_data(*demos)
         result = fit_certified_field(
             Z, Zdot, sample_weight=weights,
@@ -416,36 +429,40 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         )
         return self._store_fit(result, smoothing, demos)
 
-    def _training_data(self, Z, Zdot, weights, tube_width=None, trim_start=None):
+    def _training_data(self, Z, Zdot, weights, demos, tube_width=None, trim_start=None,
+                       lead_in=None):
         """The demonstrations, start-trimmed, with their lead-in and corrective
-        samples (per-axis coordinates)."""
-        trim = self.trim_start if trim_start is None else trim_start
-        keep = start_transient_mask(Z, Zdot, fraction=trim)
-        if not np.all(keep):  # the kept samples keep the data term's total weight
-            Z, Zdot, weights = Z[keep], Zdot[keep], weights[keep] * (
-                weights.sum() / weights[keep].sum())
+        samples (per-axis coordinates; :func:`~._core._tube.prior_samples`);
+        the prior settings default to the estimator's."""
         ratio = self._axis_ratio()
         width = self.tube_width if tube_width is None else tube_width
-        # both priors act in the user's geometry (isotropic coordinates)
-        X, V = Z * ratio, Zdot * ratio
-        # where another demonstration passes within the tube, it speaks for itself
-        length = (default_lead_in(Z.shape[1]) if self.lead_in == "auto"
-                  else self.lead_in)
-        X_lead, V_lead, w_lead = lead_in_samples(X, V, weights, length=length,
-                                                 clearance=width)
-        X, V = np.vstack([X, X_lead]), np.vstack([V, V_lead])
-        w = np.concatenate([weights, w_lead])
-        X_tube, V_tube, w_tube = corrective_samples(X, V, w, width=width, gain=self.tube_gain)
-        return (np.vstack([X, X_tube]) / ratio, np.vstack([V, V_tube]) / ratio,
-                np.concatenate([w, w_tube]))
+        length = self.lead_in if lead_in is None else lead_in
+        if isinstance(length, str):  # "auto"
+            length = default_lead_in(Z.shape[1])
+        # the priors act in the user's geometry (isotropic coordinates)
+        X, V, w = prior_samples(
+            Z * ratio, Zdot * ratio, weights, demos,
+            trim_start=self.trim_start if trim_start is None else trim_start,
+            lead_in=length, tube_width=width, tube_gain=self.tube_gain,
+        )
+        return X / ratio, V / ratio, w
 
-    def _normalise(self, X, y, sample_weight):
-        """Validate, set the normalisation attributes, return per-axis ``(Z, Zdot, w)``."""
-        Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
+    def _normalise(self, X, y, sample_weight, groups=None):
+        """Validate, set the normalisation attributes; return per-axis
+        ``(Z, Zdot, w, demos)``, the rows in a canonical order: the
+        demonstrations sorted by their first sample, each in time order (so
+        that no order of the rows changes the fit)."""
+        Z, Zdot, weights, demos = self._validate_demonstrations(X, y, sample_weight, groups)
+        first = np.array([np.concatenate([Z[demo[0]], Zdot[demo[0]]]) for demo in demos])
+        demos = [demos[k] for k in np.lexsort(first.T[::-1])]
+        order = np.concatenate(demos)
+        Z, Zdot, weights = Z[order], Zdot[order], weights[order]
+        bounds = np.cumsum([0] + [len(demo) for demo in demos])
+        demos = [np.arange(start, stop) for start, stop in zip(bounds[:-1], bounds[1:])]
         # z of the mixin is isotropic; refine it per axis (see axis_scale_)
         axis_ratio = np.maximum(np.max(np.abs(Z), axis=0), _MIN_AXIS_RATIO)
         self.axis_scale_ = self.scale_ * axis_ratio
-        return Z / axis_ratio, Zdot / axis_ratio, weights
+        return Z / axis_ratio, Zdot / axis_ratio, weights, demos
 
     def _check_margin(self, beta):
         beta = 1 if self.lyapunov == "quadratic" else beta
@@ -479,7 +496,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
             path=result.lyapunov_path,
         )
         self.certificate_ = result.certificate
-        Z, Zdot, weights = demos
+        Z, Zdot, weights = demos[:3]
         residual = (self._field(Z) - Zdot) * self._axis_ratio()
         self.training_loss_ = 0.5 * float(weights @ np.sum(residual**2, axis=1)) * self.scale_**2
         self.fit_history_ = result.history
@@ -582,7 +599,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
 
         params = {key: value for key, value in self.get_params(deep=False).items()
                   if value is None or isinstance(value, (bool, int, float, str))}
-        if self.attractor is not None:
+        if self.attractor is not None and not isinstance(self.attractor, str):
             params["attractor"] = np.asarray(self.attractor, dtype=float).tolist()
         cert = self.certificate_
         return {

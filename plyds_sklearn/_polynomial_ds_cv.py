@@ -21,9 +21,11 @@ from ._core._loss_factor import sample_factor
 from ._core._conic import check_solver
 from ._core._folds import demonstration_folds, demonstration_groups
 from ._core._polynomial import evaluate_monomials, monomial_exponents
+from ._base import check_velocity_shape
 from ._polynomial_ds import PolynomialDSRegressor
 from ._core._smoothness import curvature_factor, smoothing_box
 from ._core._sos import default_degrees
+from ._core._tube import default_lead_in
 from .exceptions import CertificateError
 from .metrics import make_rollout_scorer, paper_mse_scorer
 from .utils._sklearn import Interval, StrOptions, _fit_context, validate_data
@@ -31,20 +33,23 @@ from .utils._sklearn import Interval, StrOptions, _fit_context, validate_data
 __all__ = ["PolynomialDSRegressorCV"]
 
 
-GRID_KEYS = ("alpha", "beta", "tube_width", "trim_start", "smoothing")
+GRID_KEYS = ("alpha", "beta", "tube_width", "lead_in", "trim_start", "smoothing")
+# what the candidates of one fold share: the training data with its priors
+PRIOR_KEYS = ("tube_width", "lead_in", "trim_start")
 # with fold_fits="auto", beyond this constraint_cost of the refit the folds are
 # fitted certified (on the tuning data the certificate raised the objective by
 # 0.3-8% on 14 motions and by 13-170% on the other four: tune_cv_folds.md)
 BINDING_COST = 0.1
 
 
-def _candidates(alphas, betas, tube_widths, trim_starts, smoothings):
-    # ties go to the first: lower degrees, narrower tubes, the shorter trim,
-    # stronger smoothing
-    return [{"alpha": int(a), "beta": int(b), "tube_width": float(w), "trim_start": float(t),
-             "smoothing": float(s)}
+def _candidates(alphas, betas, tube_widths, lead_ins, trim_starts, smoothings):
+    # ties go to the first: lower degrees, narrower tubes, shorter lead-ins and
+    # trims (no prior first), stronger smoothing
+    return [{"alpha": int(a), "beta": int(b), "tube_width": float(w), "lead_in": float(li),
+             "trim_start": float(t), "smoothing": float(s)}
             for a in sorted(set(alphas)) for b in sorted(set(betas))
-            for w in sorted(set(tube_widths)) for t in sorted(set(trim_starts))
+            for w in sorted(set(tube_widths)) for li in sorted(set(lead_ins))
+            for t in sorted(set(trim_starts))
             for s in sorted(set(smoothings), reverse=True)]
 
 
@@ -57,7 +62,9 @@ class _FoldData:
     neither the field's degree nor the smoothing)."""
 
     def __init__(self, base, demos, candidates, certified):
-        self.Z, self.Zdot, self.weights = base._training_data(*demos)
+        prior = candidates[0]
+        self.Z, self.Zdot, self.weights = base._training_data(
+            *demos, **{key: prior[key] for key in PRIOR_KEYS})
         self.weights = self.weights / self.weights.sum()
         max_alpha = max(c["alpha"] for c in candidates)
         self.features = evaluate_monomials(
@@ -102,21 +109,25 @@ def _fit_candidate(model, params, data, demos, certified):
     return bool(result.certificate.verified)
 
 
-def _fold_scores(base, candidates, X, y, sample_weight, train, test, scorer, certified):
+def _fold_scores(base, candidates, X, y, sample_weight, labels, train, test, scorer,
+                 certified):
     """Fit every candidate on one fold's training demonstrations and score it
     on the held-out ones (NaN where a certified fit could not be certified;
-    the certified flags are NaN for unconstrained fits)."""
+    the certified flags are NaN for unconstrained fits). ``labels``: the
+    demonstrations (None for blocks of a single one, whose training blocks are
+    found in the data)."""
     sw = None if sample_weight is None else sample_weight[train]
+    fold_groups = None if labels is None else labels[train]
     X_train, y_train, X_test, y_test = X[train], y[train], X[test], y[test]
     scores, times, verified = [], [], []
     shared = {}
     for params in candidates:
         model = clone(base).set_params(**params)
         start = perf_counter()
-        demos = model._normalise(X_train, y_train, sw)
-        key = (params["tube_width"], params["trim_start"])
+        demos = model._normalise(X_train, y_train, sw, fold_groups)
+        key = tuple(params[k] for k in PRIOR_KEYS)
         if key not in shared:
-            same = [c for c in candidates if (c["tube_width"], c["trim_start"]) == key]
+            same = [c for c in candidates if tuple(c[k] for k in PRIOR_KEYS) == key]
             shared[key] = _FoldData(model, demos, same, certified)
         try:
             flag = _fit_candidate(model, params, shared[key], demos, certified)
@@ -153,14 +164,21 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     betas : array-like of int or "auto", default="auto"
         Half-degrees of the Lyapunov function to try; ``"auto"`` is the
         automatic one for the data's dimension (2 in 2-D, 1 in 3-D).
-    tube_widths : array-like of float, default=(0.05,)
-        Widths of the tube prior (corrective samples) to try; with a rollout
-        ``scoring``, a grid such as ``(0.03, 0.08)`` adapts it to the motion.
-    trim_starts : array-like of float, default=(0.05,)
+    tube_widths : array-like of float, default=(0.0, 0.05)
+        Widths of the tube prior (corrective samples) to try, each in
+        ``[0, 0.5)``; ``0`` is no tube. With a rollout ``scoring``, a grid
+        such as ``(0.03, 0.08)`` adapts it to the motion.
+    trim_starts : array-like of float, default=(0.0, 0.05)
         Start trims to try (``trim_start`` of :class:`PolynomialDSRegressor`,
-        each in ``[0, 1)``); with ``scoring="rollout_mse"``, a grid such as
-        ``(0.02, 0.05, 0.1)`` adapts to how long the demonstrations linger
-        at their starts.
+        each in ``[0, 1)``; ``0`` keeps every sample); with
+        ``scoring="rollout_mse"``, a grid such as ``(0.02, 0.05, 0.1)``
+        adapts to how long the demonstrations linger at their starts.
+    lead_ins : array-like of float or "auto", default=(0.0, "auto")
+        Lead-in lengths to try (``lead_in`` of :class:`PolynomialDSRegressor`,
+        each in ``[0, 0.5]`` or ``"auto"``); ``0`` is no lead-in. With the
+        zeros of ``tube_widths`` and ``trim_starts``, the default grid can
+        choose no prior at all (where the data cover the region, e.g.
+        trajectories from scattered starts, the priors only bias the field).
     cv : int, cross-validation generator or iterable, default=3
         An int is the number of folds of a ``GroupKFold`` over the
         demonstrations (at most one per demonstration); a splitter is called
@@ -198,13 +216,14 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         ``constraint_cost_ > 0.1``), when the search is run again with
         certified fold fits; with any other scoring, certified fold fits
         (see Notes). The refit on all the data is certified in every case.
-    lyapunov, attractor, lambda1, lambda2, tube_gain, lead_in, eps, max_iter, tol, solver, solver_options, on_uncertified
+    lyapunov, attractor, lambda1, lambda2, tube_gain, eps, max_iter, tol, solver, solver_options, on_uncertified
         As in :class:`PolynomialDSRegressor`, for every fit.
 
     Attributes
     ----------
-    alpha_, beta_, tube_width_, trim_start_, smoothing_ : int, int, float, float, float
-        The chosen hyperparameters (of the refit on all data).
+    alpha_, beta_, tube_width_, lead_in_, trim_start_, smoothing_ : int, int, float, float, float, float
+        The chosen hyperparameters (of the refit on all data; ``lead_in_``
+        resolved from ``"auto"``).
     best_index_ : int
         Index in ``cv_results_["params"]`` of the chosen combination: the
         best-scored one, or with unconstrained fold fits the best-scored one
@@ -221,7 +240,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     cv_results_ : dict of ndarray
         As :class:`~sklearn.model_selection.GridSearchCV`'s: ``params``,
         ``param_alpha``, ``param_beta``, ``param_tube_width``,
-        ``param_trim_start``, ``param_smoothing``,
+        ``param_lead_in``, ``param_trim_start``, ``param_smoothing``,
         ``split{k}_test_score``, ``mean_test_score``, ``std_test_score``,
         ``rank_test_score``, ``mean_fit_time`` and ``certified_fraction``
         (folds whose fit verified; NaN for unconstrained fold fits). A fit
@@ -246,8 +265,9 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     length and each fold holds one out, so the score measures how well a
     field bridges a stretch of the motion it has not seen.
 
-    What the candidates of a fold share is computed once per fold and tube
-    width: the training data with its corrective samples, the monomial
+    What the candidates of a fold share is computed once per fold and prior
+    setting (tube width, lead-in, start trim): the training data with its
+    priors, the monomial
     features of the highest degree (lower degrees are its first columns) and
     the data V-steps of each ``beta``, which depend on neither the degree of
     ``f`` nor the smoothing. Every candidate starts from those same two
@@ -276,8 +296,9 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     >>> model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1])
     >>> model.fit(X, y, groups=groups).certificate_.verified
     True
+    >>> # 2 alphas x 2 smoothings x 8 prior settings (each prior on or off)
     >>> model.alpha_ in (2, 3), len(model.cv_results_["params"])
-    (True, 4)
+    (True, 32)
     """
 
     _parameter_constraints = {
@@ -287,6 +308,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         "smoothings": ["array-like"],
         "betas": ["array-like", StrOptions({"auto"})],
         "tube_widths": ["array-like"],
+        "lead_ins": ["array-like"],
         "trim_starts": ["array-like"],
         "cv": ["cv_object"],
         "scoring": [str, callable, None],
@@ -300,8 +322,9 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         alphas="auto",
         smoothings=(1e-6, 1e-5, 1e-4),
         betas="auto",
-        tube_widths=(0.05,),
-        trim_starts=(0.05,),
+        tube_widths=(0.0, 0.05),
+        trim_starts=(0.0, 0.05),
+        lead_ins=(0.0, "auto"),
         *,
         cv=3,
         scoring=None,
@@ -309,11 +332,10 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         n_jobs=None,
         fold_fits="auto",
         lyapunov="learned",
-        attractor=None,
+        attractor="auto",
         lambda1=0.0,
         lambda2=0.0,
         tube_gain=6.0,
-        lead_in="auto",
         eps=1e-2,
         max_iter=5,
         tol=1e-2,
@@ -326,6 +348,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.betas = betas
         self.tube_widths = tube_widths
         self.trim_starts = trim_starts
+        self.lead_ins = lead_ins
         self.cv = cv
         self.scoring = scoring
         self.n_blocks = n_blocks
@@ -336,7 +359,6 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.lambda1 = lambda1
         self.lambda2 = lambda2
         self.tube_gain = tube_gain
-        self.lead_in = lead_in
         self.eps = eps
         self.max_iter = max_iter
         self.tol = tol
@@ -365,9 +387,29 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
 
         alphas = values("alphas", Integral, 1, [auto_alpha])
         return _candidates(alphas, values("betas", Integral, 1, [auto_beta]),
-                           values("tube_widths", Real, 0),
+                           values("tube_widths", Real, 0, below=0.5),
+                           self._lead_ins(n_dims),
                            values("trim_starts", Real, 0, below=1.0),
                            values("smoothings", Real, 0))
+
+    def _lead_ins(self, n_dims):
+        # each "auto" (the dimension's default length) or a fraction in [0, 0.5]
+        given = [self.lead_ins] if isinstance(self.lead_ins, str) else list(
+            np.ravel(np.asarray(self.lead_ins, dtype=object)))
+        lengths = []
+        for value in given:
+            if isinstance(value, str) and value == "auto":
+                lengths.append(default_lead_in(n_dims))
+            elif isinstance(value, Real) and not isinstance(value, bool) and 0 <= value <= 0.5:
+                lengths.append(float(value))
+            else:
+                raise ValueError(
+                    "lead_ins must be a non-empty list of real values in [0, 0.5] or "
+                    f"'auto'; got {self.lead_ins!r}."
+                )
+        if not lengths:
+            raise ValueError(f"lead_ins must not be empty; got {self.lead_ins!r}.")
+        return lengths
 
     def _scorer(self):
         if self.scoring is None:
@@ -408,20 +450,22 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         check_solver(self.solver, self.solver_options)
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True,
                              ensure_min_samples=2, dtype=np.float64)
+        y = check_velocity_shape(X, y)
         candidates = self._grid(X.shape[1])
         self.n_features_in_ = X.shape[1]
         self._check_margin(max(c["beta"] for c in candidates))
         if sample_weight is not None:
             sample_weight = np.asarray(sample_weight, dtype=float)
         labels, self.single_demonstration_ = demonstration_groups(
-            X, groups, n_blocks=self.n_blocks
+            X, y, groups, n_blocks=self.n_blocks
         )
         folds = demonstration_folds(X, y, labels, self.cv)
         scorer = self._scorer()
         certified = self._certified_folds()
         self.n_splits_ = len(folds)
-        demos = self._normalise(X, y, sample_weight)
-        search = (candidates, X, y, sample_weight, folds, scorer)
+        demo_labels = None if self.single_demonstration_ else labels
+        demos = self._normalise(X, y, sample_weight, demo_labels)
+        search = (candidates, X, y, sample_weight, demo_labels, folds, scorer)
         refits = {}  # candidate index -> its fit on all the data
         self._search(*search, certified=certified)
         params, result, cost = self._refit(candidates, demos, certified, refits)
@@ -435,12 +479,12 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.constraint_cost_ = cost
         return self._store_fit(result, params["smoothing"], demos)
 
-    def _search(self, candidates, X, y, sample_weight, folds, scorer, *, certified):
+    def _search(self, candidates, X, y, sample_weight, labels, folds, scorer, *, certified):
         """Score every candidate on every fold; set ``cv_results_``."""
         base = self._base_estimator()
         results = Parallel(n_jobs=self.n_jobs)(
-            delayed(_fold_scores)(base, candidates, X, y, sample_weight, train, test,
-                                  scorer, certified)
+            delayed(_fold_scores)(base, candidates, X, y, sample_weight, labels, train,
+                                  test, scorer, certified)
             for train, test in folds
         )
         scores = np.column_stack([r[0] for r in results])  # (n_candidates, n_splits)
@@ -467,8 +511,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
             params = candidates[index]
             if index not in refits:
                 Z, Zdot, weights = self._training_data(
-                    *demos, tube_width=params["tube_width"], trim_start=params["trim_start"]
-                )
+                    *demos, **{key: params[key] for key in PRIOR_KEYS})
                 refits[index] = fit_certified_field(
                     Z, Zdot, sample_weight=weights,
                     **self._core_options(params["alpha"], params["beta"],
@@ -485,6 +528,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.best_index_ = index
         self.best_score_ = float(mean[index])
         self.tube_width_ = params["tube_width"]
+        self.lead_in_ = params["lead_in"]
         self.trim_start_ = params["trim_start"]
         return params, result, float(constraint_cost(result.field_loss, result.coef))
 

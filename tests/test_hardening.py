@@ -296,7 +296,8 @@ def test_random_stable_systems_give_certified_models_that_converge(system):
         return X @ A.T - cubic * np.sum(X**2, axis=1, keepdims=True) * X
 
     X, y, _ = simulate(field, starts, dt=0.02, n_steps=150)
-    model = PolynomialDSRegressor(alpha=2, beta=1).fit(X, y)
+    # a known system: the trajectories stop short of its equilibrium, the origin
+    model = PolynomialDSRegressor(alpha=2, beta=1, attractor=np.zeros(X.shape[1])).fit(X, y)
     assert model.certificate_.verified and verify_certificate(model).verified
     rng = np.random.default_rng(0)
     extent = np.abs(X).max()

@@ -113,7 +113,8 @@ def test_recovers_a_known_3d_linear_system():
     rng = np.random.default_rng(0)
     X, y, _ = simulate(lambda X: X @ A.T, rng.normal(size=(5, 3)) * 2, dt=0.02,
                        n_steps=200)
-    model = PolynomialDSRegressor(alpha=1, **NO_PRIORS).fit(X, y)
+    # a known system: its equilibrium is the origin, where the trajectories head
+    model = PolynomialDSRegressor(alpha=1, attractor=np.zeros(3), **NO_PRIORS).fit(X, y)
     assert model.certificate_.verified
     test_points = rng.normal(size=(100, 3))
     assert_allclose(model.predict(test_points), test_points @ A.T, atol=2e-3)
@@ -127,12 +128,12 @@ def test_recovers_a_known_1d_cubic_system():
 
     X, y, _ = simulate(field, [[-2.0], [1.5], [2.5]], dt=0.01, n_steps=300)
     # no priors: the exact field is a cubic, which the curvature prior would bend
-    model = PolynomialDSRegressor(alpha=2, **NO_PRIORS).fit(X, y)
+    model = PolynomialDSRegressor(alpha=2, attractor=[0.0], **NO_PRIORS).fit(X, y)
     assert model.certificate_.verified
     grid = np.linspace(-2, 2, 41)[:, None]
     assert_allclose(model.predict(grid), field(grid), atol=1e-3)
     # 1-D velocities may be given as a vector
-    model_1d = PolynomialDSRegressor(alpha=2, **NO_PRIORS).fit(X, y.ravel())
+    model_1d = PolynomialDSRegressor(alpha=2, attractor=[0.0], **NO_PRIORS).fit(X, y.ravel())
     assert_allclose(model_1d.coef_, model.coef_)
     assert model.predict(grid).shape == (41, 1)
 
@@ -159,10 +160,14 @@ def test_change_of_units_gives_the_same_field(lasa):
     assert_allclose(scaled.training_loss_ / 1000**2, base.training_loss_, rtol=tol)
 
     shift = np.array([120.0, -40.0])
-    shifted = PolynomialDSRegressor(alpha=2, attractor=shift).fit(X + shift, y)
-    assert_allclose(shifted.attractor_, shift)
+    shifted = PolynomialDSRegressor(alpha=2, attractor=base.attractor_ + shift).fit(
+        X + shift, y)
     assert _rms(shifted.predict(X + shift) - base.predict(X)) < tol * speed
-    assert_allclose(shifted.predict(shift[None]), 0.0, atol=1e-12)
+    assert_allclose(shifted.predict(shifted.attractor_[None]), 0.0, atol=1e-12)
+    # the default target (the mean of the demonstrations' ends) moves with the data
+    moved = PolynomialDSRegressor(alpha=2).fit(X + shift, y)
+    assert_allclose(moved.attractor_, base.attractor_ + shift)
+    assert _rms(moved.predict(X + shift) - base.predict(X)) < tol * speed
 
 
 def test_sample_weight_equals_repetition(spiral_demos):
@@ -203,7 +208,7 @@ def test_lyapunov_derivative_is_the_time_derivative_of_v(spiral_demos):
 
 def test_equations_are_readable(spiral_demos):
     X, y, _ = spiral_demos
-    text = PolynomialDSRegressor(alpha=1).fit(X, y).equations(precision=3)
+    text = PolynomialDSRegressor(alpha=1, attractor=[0, 0]).fit(X, y).equations(precision=3)
     lines = text.splitlines()
     assert lines[0].startswith("z0 = (x0 - 0) /")
     assert lines[2].startswith("dz0/dt = ") and lines[3].startswith("dz1/dt = ")
@@ -214,10 +219,11 @@ def test_dataframe_feature_names(spiral_demos):
     pd = pytest.importorskip("pandas")
     X, y, _ = spiral_demos
     frame = pd.DataFrame(X, columns=["px", "py"])
-    model = PolynomialDSRegressor(alpha=1).fit(frame, y)
+    model = PolynomialDSRegressor(alpha=1, attractor=[0, 0]).fit(frame, y)
     assert list(model.feature_names_in_) == ["px", "py"]
     assert "(px - 0)" in model.equations()
-    assert_allclose(model.predict(frame), PolynomialDSRegressor(alpha=1).fit(X, y).predict(X))
+    assert_allclose(model.predict(frame),
+                    PolynomialDSRegressor(alpha=1, attractor=[0, 0]).fit(X, y).predict(X))
 
 
 def test_fallback_to_quadratic_lyapunov_is_certified_and_warns(lasa, monkeypatch):
@@ -307,7 +313,7 @@ def test_unverified_certificate_raises_or_warns(spiral_demos, monkeypatch):
         (np.ones((10, 2)), np.ones(10), "same shape as X"),
         (np.ones((1, 2)), np.ones((1, 2)), "minimum of 2"),
         (np.random.default_rng(0).normal(size=(10, 2)), np.zeros((10, 2)), "zero everywhere"),
-        (np.zeros((10, 2)), np.ones((10, 2)), "at the attractor"),
+        (np.zeros((10, 2)), np.ones((10, 2)), "same point"),
     ],
 )
 def test_bad_data(X, y, match):

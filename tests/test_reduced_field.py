@@ -61,9 +61,10 @@ def test_eliminated_coefficients_give_the_full_programs_optimum(output_scale):
 
 def test_fit_with_eliminated_coefficients_matches_the_full_fit(monkeypatch):
     X, y = _cubic_system(4, seed=1)
-    eliminated = PolynomialDSRegressor(alpha=2, beta=1).fit(X, y)
+    # a known system: its equilibrium, where the trajectories head, is the origin
+    eliminated = PolynomialDSRegressor(alpha=2, beta=1, attractor=np.zeros(4)).fit(X, y)
     monkeypatch.setattr(_certified_fit, "prefer_reduced_program", lambda *a, **k: False)
-    full = PolynomialDSRegressor(alpha=2, beta=1).fit(X, y)
+    full = PolynomialDSRegressor(alpha=2, beta=1, attractor=np.zeros(4)).fit(X, y)
     assert eliminated.certificate_.verified and full.certificate_.verified
     speed = np.sqrt(np.mean(np.sum(y**2, axis=1)))
     difference = eliminated.predict(X) - full.predict(X)

@@ -56,7 +56,7 @@ def test_corrective_copies_pull_back_toward_their_sample():
 def test_lead_in_reflects_each_demonstration_through_its_own_start():
     X, V, demos = _two_demos()
     w = np.full(len(X), 1 / len(X))
-    Xl, Vl, wl = lead_in_samples(X, V, w, length=0.1)
+    Xl, Vl, wl = lead_in_samples(X, V, w, length=0.1, demos=[np.arange(200), np.arange(200, 400)])
     reach = 0.1 * np.ptp(X, axis=0).max()
     assert len(Xl) > 0 and wl.sum() < w.sum()
     n_first = 0
@@ -80,7 +80,7 @@ def test_lead_in_off_and_degenerate_inputs_give_no_samples():
     X, V, _ = _two_demos()
     w = np.full(len(X), 1 / len(X))
     for args in ((X, V, w, 0.0), (X[:1], V[:1], w[:1], 0.1)):
-        Xl, Vl, wl = lead_in_samples(*args[:3], length=args[3])
+        Xl, Vl, wl = lead_in_samples(*args[:3], length=args[3], demos=[np.arange(len(args[0]))])
         assert Xl.shape == (0, 2) and Vl.shape == (0, 2) and wl.shape == (0,)
 
 
@@ -93,8 +93,9 @@ def test_lead_in_leaves_out_what_another_demonstration_covers():
     X = np.vstack([first, second])
     V = np.vstack([np.gradient(first, axis=0), np.gradient(second, axis=0)])
     w = np.full(len(X), 1 / len(X))
-    every, _, _ = lead_in_samples(X, V, w, length=0.2)
-    clear, _, _ = lead_in_samples(X, V, w, length=0.2, clearance=0.05)
+    demos = [np.arange(101), np.arange(101, 202)]
+    every, _, _ = lead_in_samples(X, V, w, length=0.2, demos=demos)
+    clear, _, _ = lead_in_samples(X, V, w, length=0.2, clearance=0.05, demos=demos)
     extent = np.ptp(X, axis=0).max()
     n_first = np.sum(every[:, 0] < 1.4)  # the first's reflection: x in (1, 1.3]
     gap_to_second = cdist(every[:n_first], second).min(axis=1)
@@ -108,7 +109,7 @@ def test_start_trim_cuts_each_demonstration_until_it_reaches_its_speed_threshold
     X, V, demos = _two_demos()
     # the second demonstration twice as fast: each is cut against its own peak
     V[200:] *= 2.0
-    keep = start_transient_mask(X, V, fraction=0.1)
+    keep = start_transient_mask(V, fraction=0.1, demos=[np.arange(200), np.arange(200, 400)])
     for k in range(2):
         block = slice(200 * k, 200 * (k + 1))
         speeds = np.linalg.norm(V[block], axis=1)
@@ -121,5 +122,31 @@ def test_start_trim_cuts_each_demonstration_until_it_reaches_its_speed_threshold
 
 def test_start_trim_off_or_at_rest_keeps_every_sample():
     X, V, _ = _two_demos()
-    assert start_transient_mask(X, V, fraction=0.0).all()
-    assert start_transient_mask(X, np.zeros_like(V), fraction=0.5).all()
+    assert start_transient_mask(V, fraction=0.0, demos=[np.arange(200), np.arange(200, 400)]).all()
+    assert start_transient_mask(np.zeros_like(V), fraction=0.5, demos=[np.arange(200), np.arange(200, 400)]).all()
+
+
+def test_corrective_samples_yield_where_another_route_passes():
+    # route A along the x axis; route B crosses its corrective copies at 60
+    # degrees; route C runs parallel to A, half the tube's width beside it
+    t = np.linspace(0, 1, 201)[:, None]
+    a = np.hstack([2 - 2 * t, 0 * t])
+    b = np.hstack([1.5 - 1.0 * t, 0.05 + 1.732 * (1 - t) - 1.732 * 0.5])
+    c = np.hstack([2 - 2 * t, 0.05 + 0 * t])
+    for other, kept_all in ((b, False), (c, True)):
+        X = np.vstack([a, other])
+        V = np.vstack([np.gradient(a, axis=0), np.gradient(other, axis=0)])
+        w = np.full(len(X), 1 / len(X))
+        labels = np.repeat([0, 1], 201)
+        every = corrective_samples(X, V, w, width=0.05, gain=6.0)
+        yielded = corrective_samples(X, V, w, width=0.05, gain=6.0, labels=labels)
+        assert len(yielded[0]) <= len(every[0])
+        assert (len(yielded[0]) == len(every[0])) == kept_all
+        if not kept_all:
+            # every copy left out has a sample within half the width (its own route
+            # is a full width away: the other's), moving in another direction
+            extent = np.ptp(X, axis=0).max()
+            dropped = np.array([not np.any(np.all(np.isclose(p, yielded[0]), axis=1))
+                                for p in every[0]])
+            near = cdist(every[0], X).min(axis=1) <= 0.025 * extent * (1 + 1e-9)
+            assert np.all(near[dropped]) and dropped.sum() > 0

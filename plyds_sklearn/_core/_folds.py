@@ -10,26 +10,24 @@ out: the field must bridge it from its neighbours.
 import numpy as np
 from sklearn.model_selection import GroupKFold, check_cv
 
-from ..metrics._trajectories import _interval_moments, split_demonstrations
+from ._demonstrations import demonstration_labels, interval_moments, recover_demonstrations
 
 __all__ = ["demonstration_groups", "demonstration_folds", "sampling_time"]
 
 
-def demonstration_groups(X, groups=None, *, n_blocks=5):
+def demonstration_groups(X, y, groups=None, *, n_blocks=5):
     """The demonstration of each sample, or contiguous blocks of a single one.
 
     Parameters
     ----------
-    X : ndarray of shape (n_samples, n_dims)
-        Positions, demonstrations concatenated in time order when ``groups``
-        is None.
+    X, y : ndarray of shape (n_samples, n_dims)
+        Positions and velocities, rows in any order.
     groups : array-like of shape (n_samples,), default=None
-        Demonstration labels. ``None`` finds the demonstrations in ``X`` by
-        the jump from one's end to the next one's start
-        (:func:`~plyds_sklearn.metrics.split_demonstrations`).
+        Demonstration labels. ``None`` finds the demonstrations in the data
+        (:func:`~plyds_sklearn._core._demonstrations.recover_demonstrations`).
     n_blocks : int, default=5
         With a single demonstration, the number of contiguous blocks (of
-        equal numbers of samples, in the order of ``X``) it is cut into.
+        equal numbers of samples, in time order) it is cut into.
 
     Returns
     -------
@@ -41,26 +39,17 @@ def demonstration_groups(X, groups=None, *, n_blocks=5):
     --------
     >>> import numpy as np
     >>> X = np.r_[np.linspace(5, 0, 50), np.linspace(6, 0, 50)][:, None]
-    >>> labels, single = demonstration_groups(X)
+    >>> y = np.r_[np.full(50, -5 / 49), np.full(50, -6 / 49)][:, None]
+    >>> labels, single = demonstration_groups(X, y)
     >>> labels.tolist() == [0] * 50 + [1] * 50, single
     (True, False)
-    >>> labels, single = demonstration_groups(X[:10], n_blocks=2)
+    >>> labels, single = demonstration_groups(X[:10], y[:10], n_blocks=2)
     >>> labels.tolist(), single
     ([0, 0, 0, 0, 0, 1, 1, 1, 1, 1], True)
     """
     n_samples = len(X)
-    if groups is None:
-        labels = np.empty(n_samples, dtype=int)
-        for label, index in enumerate(split_demonstrations(X)):
-            labels[index] = label
-    else:
-        groups = np.asarray(groups)
-        if groups.shape != (n_samples,):
-            raise ValueError(
-                f"groups must have one label per sample, shape ({n_samples},); "
-                f"got {groups.shape}."
-            )
-        labels = np.unique(groups, return_inverse=True)[1].ravel()
+    demos, _ = recover_demonstrations(X, y, groups)
+    labels = demonstration_labels(demos, n_samples)
     if labels.max() > 0:
         return labels, False
     if n_samples < 2 * n_blocks:
@@ -68,7 +57,9 @@ def demonstration_groups(X, groups=None, *, n_blocks=5):
             f"a single demonstration of {n_samples} samples is too short to cut "
             f"into {n_blocks} blocks for cross-validation."
         )
-    return np.arange(n_samples) * n_blocks // n_samples, True
+    blocks = np.empty(n_samples, dtype=int)
+    blocks[demos[0]] = np.arange(n_samples) * n_blocks // n_samples
+    return blocks, True
 
 
 def demonstration_folds(X, y, labels, cv):
@@ -127,8 +118,9 @@ def sampling_time(X, y, labels):
     >>> round(sampling_time(X, y, np.zeros(len(t), dtype=int)), 6)
     0.01
     """
-    moments = np.array([_interval_moments(X[labels == label], y[labels == label])
-                        for label in np.unique(labels)]).reshape(-1, 2).sum(axis=0)
+    demos, _ = recover_demonstrations(X, y, labels)
+    moments = np.array([interval_moments(X[demo], y[demo])
+                        for demo in demos]).reshape(-1, 2).sum(axis=0)
     if not moments[1] > 0:
         raise ValueError("cannot estimate the time step: the demonstrations do not move.")
     return float(moments[0] / moments[1])

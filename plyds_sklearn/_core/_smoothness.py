@@ -16,8 +16,6 @@ small dense matrix computed in closed form.
 
 import numpy as np
 
-from ..metrics._trajectories import split_demonstrations
-
 __all__ = ["curvature_gram", "curvature_factor", "default_smoothing", "smoothing_box"]
 
 # the box of the prior reaches this fraction of the data's width beyond it
@@ -141,12 +139,13 @@ def curvature_factor(exponents, lower, upper):
     return np.sqrt(values[keep])[:, None] * vectors[:, keep].T
 
 
-def default_smoothing(Z):
+def default_smoothing(n_demos):
     """The weight of the curvature prior for ``smoothing="auto"``.
 
-    ``3e-5 / n_demos``, with ``n_demos`` the number of demonstrations found
-    in ``Z`` (by the jump from one's end to the next one's start,
-    :func:`~plyds_sklearn.metrics.split_demonstrations`), at most 30. The
+    ``3e-5 / n_demos``, with ``n_demos`` the number of demonstrations
+    (from ``groups`` or found in the data,
+    :func:`~plyds_sklearn._core._demonstrations.recover_demonstrations`),
+    at most 30. The
     loss is a mean over samples, and the samples of one demonstration are
     one observation of the field's shape: each further demonstration is
     another, so the prior's weight shrinks as they accumulate, as a
@@ -165,8 +164,8 @@ def default_smoothing(Z):
 
     Parameters
     ----------
-    Z : ndarray of shape (n_samples, n_dims)
-        Positions, demonstrations concatenated in time order.
+    n_demos : int
+        Number of demonstrations.
 
     Returns
     -------
@@ -174,10 +173,7 @@ def default_smoothing(Z):
 
     Examples
     --------
-    >>> import numpy as np
-    >>> one = np.linspace(1, 0, 50)[:, None]
-    >>> default_smoothing(one), default_smoothing(np.vstack([one, one, one]))
-    (3e-05, 1e-05)
+    >>> default_smoothing(1), default_smoothing(3), default_smoothing(100)
+    (3e-05, 1e-05, 1e-06)
     """
-    n_demos = min(len(split_demonstrations(Z)), _MAX_COUNTED_DEMOS)
-    return _SMOOTHING_PER_DEMO / n_demos
+    return _SMOOTHING_PER_DEMO / min(max(int(n_demos), 1), _MAX_COUNTED_DEMOS)

@@ -9,6 +9,8 @@ with the demonstrated velocity plus a pull back toward the motion
 where the motion stops, at the attractor). Fitting them as data is convex
 (they are least-squares rows like the others) and leaves the certificate
 untouched; the field then both follows the tube and contracts onto it.
+Where another demonstration's samples pass through a copy's place in another
+direction (another route), the copy is left out: the data speak there.
 
 Demonstrations start at rest, so at their starts the data say nothing of the
 direction of the field, and a rollout from a start a little *behind* them
@@ -29,10 +31,8 @@ acceleration phase so that it can be left out of the fit.
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..metrics._trajectories import split_demonstrations
-
 __all__ = ["corrective_samples", "default_lead_in", "lead_in_samples",
-           "perpendicular_directions", "start_transient_mask"]
+           "perpendicular_directions", "prior_samples", "start_transient_mask"]
 
 # lead_in="auto": the length of the reflected stretch up to 2-D and beyond
 # (measured: benchmarks/results/tune_lead_in.md, tune_trim_start.md)
@@ -98,7 +98,7 @@ def perpendicular_directions(velocities):
     return H[keep].reshape(n_samples, n_dims - 1, n_dims)
 
 
-def corrective_samples(X, velocities, weights, *, width, gain):
+def corrective_samples(X, velocities, weights, *, width, gain, labels=None):
     """Copies of the samples beside the motion, with velocities pulled back to it.
 
     Each sample with non-zero velocity ``v`` at ``x`` gets ``2 (n_dims - 1)``
@@ -120,6 +120,13 @@ def corrective_samples(X, velocities, weights, *, width, gain):
         copies.
     gain : float
         Strength of the pull back, relative to the sample's speed per extent.
+    labels : ndarray of shape (n_samples,), default=None
+        The demonstration of each sample. With labels, the corrective samples
+        yield to the data: a copy is left out where a sample of another
+        demonstration lies within half the width of it and moves in another
+        direction (more than 30 degrees from the copied sample's velocity),
+        i.e. where another route passes: there real data speak, and a pull
+        toward this demonstration would contradict them.
 
     Returns
     -------
@@ -154,16 +161,44 @@ def corrective_samples(X, velocities, weights, *, width, gain):
     pull = gain * (speeds / extent)[:, None, None] * offsets
     V_copies = velocities[:, None, :] - pull
     w_copies = np.repeat(np.asarray(weights, dtype=float)[moving] / n_copies, n_copies)
-    return X_copies.reshape(-1, n_dims), V_copies.reshape(-1, n_dims), w_copies
+    X_copies, V_copies = X_copies.reshape(-1, n_dims), V_copies.reshape(-1, n_dims)
+    if labels is not None:
+        labels = np.asarray(labels)[moving]
+        keep = ~_contradicted(X_copies, np.repeat(np.arange(len(X)), n_copies), X,
+                              velocities / speeds[:, None], labels, 0.5 * width * extent)
+        X_copies, V_copies, w_copies = X_copies[keep], V_copies[keep], w_copies[keep]
+    return X_copies, V_copies, w_copies
 
 
-def lead_in_samples(X, velocities, weights, *, length, weight=0.25, clearance=0.0):
+# a sample of another demonstration "moves in another direction" beyond this angle
+_MAX_TURN_COS = np.cos(np.deg2rad(30.0))
+# how many of the nearest samples are looked at around each copy
+_N_NEIGHBOURS = 8
+
+
+def _contradicted(points, source, X, directions, labels, radius):
+    """Whether a sample of another demonstration than ``source``'s lies within
+    ``radius`` of each point and moves away from ``source``'s direction."""
+    recorded = np.flatnonzero(labels >= 0)  # lead-in samples (label -1) are no data
+    if recorded.size == 0:
+        return np.zeros(len(points), dtype=bool)
+    # repeated samples count once (a repeated sample is a weight, not more data)
+    rows = np.column_stack([X[recorded], directions[recorded], labels[recorded]])
+    recorded = recorded[np.unique(rows, axis=0, return_index=True)[1]]
+    distance, neighbour = cKDTree(X[recorded]).query(
+        points, k=min(_N_NEIGHBOURS, recorded.size), distance_upper_bound=radius)
+    distance, neighbour = distance.reshape(len(points), -1), neighbour.reshape(len(points), -1)
+    found = np.isfinite(distance)
+    neighbour = recorded[np.where(found, neighbour, 0)]
+    other = found & (labels[neighbour] != labels[source][:, None])
+    turn = np.einsum("pkd,pd->pk", directions[neighbour], directions[source])
+    return np.any(other & (turn < _MAX_TURN_COS), axis=1)
+
+
+def lead_in_samples(X, velocities, weights, *, length, demos, weight=0.25, clearance=0.0):
     """The first stretch of each demonstration, reflected through its start.
 
-    For each demonstration (found in ``X`` by the jump from one's last
-    sample to the next one's first,
-    :func:`~plyds_sklearn.metrics.split_demonstrations`) with first point
-    ``s``, every other sample ``x`` within a path length ``length * extent`` of
+    For each demonstration with first point ``s``, every other sample ``x`` within a path length ``length * extent`` of
     ``s`` gives a sample at ``2 s - x`` with the velocity of ``x`` and
     ``weight`` times its weight. The reflected stretch joins the
     demonstration at ``s`` with the same tangent and speed: it is the motion
@@ -174,9 +209,12 @@ def lead_in_samples(X, velocities, weights, *, length, weight=0.25, clearance=0.
     Parameters
     ----------
     X, velocities : ndarray of shape (n_samples, n_dims)
-        Positions and velocities, demonstrations concatenated in time order.
+        Positions and velocities.
     weights : ndarray of shape (n_samples,)
         Sample weights.
+    demos : list of ndarray of int
+        Each demonstration's rows in time order
+        (:func:`~plyds_sklearn._core._demonstrations.recover_demonstrations`).
     length : float
         Length of the reflected stretch, as a fraction of the data's largest
         extent (the largest ``max - min`` over the coordinates). ``0``
@@ -204,7 +242,8 @@ def lead_in_samples(X, velocities, weights, *, length, weight=0.25, clearance=0.
     >>> import numpy as np
     >>> X = np.array([[3.0, 0.0], [2.0, 0.0], [1.0, 0.0], [0.0, 0.0]])
     >>> V = np.array([[-1.0, 0.0]] * 3 + [[0.0, 0.0]])
-    >>> Xl, Vl, wl = lead_in_samples(X, V, np.full(4, 0.25), length=0.7)
+    >>> Xl, Vl, wl = lead_in_samples(X, V, np.full(4, 0.25), length=0.7,
+    ...                               demos=[np.arange(4)])
     >>> Xl.tolist(), Vl.tolist(), wl.tolist()
     ([[4.0, 0.0], [5.0, 0.0]], [[-1.0, 0.0], [-1.0, 0.0]], [0.0625, 0.0625])
     """
@@ -217,7 +256,6 @@ def lead_in_samples(X, velocities, weights, *, length, weight=0.25, clearance=0.
         return empty, empty.copy(), np.zeros(0)
     extent = float(np.max(X.max(axis=0) - X.min(axis=0)))
     reach = length * extent
-    demos = split_demonstrations(X)
     radius = clearance * extent
     tree = cKDTree(X) if clearance > 0 and len(demos) > 1 else None
     out = []
@@ -236,23 +274,22 @@ def lead_in_samples(X, velocities, weights, *, length, weight=0.25, clearance=0.
     return tuple(np.concatenate(parts) for parts in zip(*out))
 
 
-def start_transient_mask(X, velocities, *, fraction):
+def start_transient_mask(velocities, *, fraction, demos):
     """The samples left once each demonstration's acceleration from rest is cut.
 
-    For each demonstration (found in ``X`` by the jump from one's last
-    sample to the next one's first,
-    :func:`~plyds_sklearn.metrics.split_demonstrations`), the samples before
+    For each demonstration, the samples before
     its speed first reaches ``fraction`` times its peak speed are dropped;
     everything from there on is kept (the deceleration into the target is
     the field's own behaviour and stays).
 
     Parameters
     ----------
-    X, velocities : ndarray of shape (n_samples, n_dims)
-        Positions and velocities, demonstrations concatenated in time order.
+    velocities : ndarray of shape (n_samples, n_dims)
     fraction : float
         Speed threshold, relative to each demonstration's peak speed, in
         ``[0, 1)``. ``0`` keeps every sample.
+    demos : list of ndarray of int
+        Each demonstration's rows in time order.
 
     Returns
     -------
@@ -261,17 +298,79 @@ def start_transient_mask(X, velocities, *, fraction):
     Examples
     --------
     >>> import numpy as np
-    >>> X = np.array([[4.0], [3.9], [3.5], [2.0], [0.5], [0.0]])
     >>> V = np.array([[0.0], [-0.4], [-1.5], [-2.0], [-1.0], [0.0]])
-    >>> start_transient_mask(X, V, fraction=0.5).tolist()
+    >>> start_transient_mask(V, fraction=0.5, demos=[np.arange(6)]).tolist()
     [False, False, True, True, True, True]
     """
-    X = np.asarray(X, dtype=float)
     speeds = np.linalg.norm(np.asarray(velocities, dtype=float), axis=1)
-    keep = np.ones(len(X), dtype=bool)
+    keep = np.ones(len(speeds), dtype=bool)
     if fraction <= 0:
         return keep
-    for demo in split_demonstrations(X):
+    for demo in demos:
         fast = speeds[demo] >= fraction * speeds[demo].max()
         keep[demo[:np.argmax(fast)]] = False  # a demonstration at rest keeps all
     return keep
+
+
+def prior_samples(X, velocities, weights, demos, *, trim_start, lead_in, tube_width,
+                  tube_gain, yield_to_data=True):
+    """The training samples of the certified fit: the demonstrations with their priors.
+
+    Each demonstration's start transient is cut (:func:`start_transient_mask`;
+    the kept samples keep the data term's total weight), its first stretch
+    is reflected behind its start (:func:`lead_in_samples`, left out where
+    another demonstration passes within ``tube_width``), and every sample,
+    lead-in ones included, gets its corrective copies (:func:`corrective_samples`).
+
+    Parameters
+    ----------
+    X, velocities : ndarray of shape (n_samples, n_dims)
+        Positions and velocities, in coordinates where distances are the
+        user's (isotropic).
+    weights : ndarray of shape (n_samples,)
+    demos : list of ndarray of int
+        Each demonstration's rows in time order
+        (:func:`~plyds_sklearn._core._demonstrations.recover_demonstrations`).
+    trim_start, lead_in, tube_width, tube_gain : float
+        As the parameters of :class:`~plyds_sklearn.PolynomialDSRegressor`
+        (``lead_in`` resolved).
+    yield_to_data : bool, default=True
+        Leave out the corrective samples that another demonstration's real
+        samples contradict (``labels`` of :func:`corrective_samples`).
+
+    Returns
+    -------
+    X, velocities : ndarray of shape (n_training, n_dims)
+    weights : ndarray of shape (n_training,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.c_[np.linspace(1, 0, 11), np.zeros(11)]
+    >>> V = np.c_[-np.ones(10), np.zeros(10)].tolist() + [[0.0, 0.0]]
+    >>> Xp, Vp, wp = prior_samples(X, np.array(V), np.full(11, 1 / 11), [np.arange(11)],
+    ...                            trim_start=0.0, lead_in=0.2, tube_width=0.05,
+    ...                            tube_gain=6.0)
+    >>> len(Xp), round(float(wp[:11].sum()), 12)  # 11 + 2 lead-in, each + 2 copies
+    (37, 1.0)
+    """
+    keep = start_transient_mask(velocities, fraction=trim_start, demos=demos)
+    if not np.all(keep):  # the kept samples keep the data term's total weight
+        new_index = np.cumsum(keep) - 1
+        demos = [new_index[demo[keep[demo]]] for demo in demos]
+        X, velocities, weights = X[keep], velocities[keep], weights[keep] * (
+            weights.sum() / weights[keep].sum())
+    X_lead, V_lead, w_lead = lead_in_samples(X, velocities, weights, length=lead_in,
+                                             demos=demos, clearance=tube_width)
+    labels = np.empty(len(X), dtype=int)
+    for label, demo in enumerate(demos):
+        labels[demo] = label
+    X, velocities = np.vstack([X, X_lead]), np.vstack([velocities, V_lead])
+    weights = np.concatenate([weights, w_lead])
+    # a lead-in sample belongs to no recorded demonstration: real samples yield to none
+    labels = np.concatenate([labels, np.full(len(X_lead), -1)])
+    X_tube, V_tube, w_tube = corrective_samples(
+        X, velocities, weights, width=tube_width, gain=tube_gain,
+        labels=labels if yield_to_data else None)
+    return (np.vstack([X, X_tube]), np.vstack([velocities, V_tube]),
+            np.concatenate([weights, w_tube]))

@@ -7,7 +7,7 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.neural_network import MLPRegressor
 
 from .._base import DynamicalSystemMixin, rms_speed
-from ..utils._sklearn import Interval, _fit_context
+from ..utils._sklearn import Interval, StrOptions, _fit_context
 
 __all__ = ["BCRegressor"]
 
@@ -35,8 +35,10 @@ class BCRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     batch_size : int, default=64
     max_iter : int, default=200
         Epochs.
-    attractor : array-like of shape (n_dims,), default=None
-        Target (units of ``X``), used only for the normalisation.
+    attractor : "auto", array-like of shape (n_dims,) or None, default="auto"
+        The target, in the units of ``X``: ``"auto"`` is the mean of the
+        demonstrations' final positions, an array is used as given, ``None``
+        is the origin (as :class:`~plyds_sklearn.PolynomialDSRegressor`).
     random_state : int, RandomState instance or None, default=None
 
     Attributes
@@ -68,12 +70,12 @@ class BCRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         "l2": [Interval(Real, 0, None, closed="left")],
         "batch_size": [Interval(Integral, 1, None, closed="left")],
         "max_iter": [Interval(Integral, 1, None, closed="left")],
-        "attractor": ["array-like", None],
+        "attractor": ["array-like", StrOptions({"auto"}), None],
         "random_state": ["random_state"],
     }
 
     def __init__(self, hidden_layer_sizes=(256, 256), *, learning_rate_init=1e-4, l2=1e-3,
-                 batch_size=64, max_iter=200, attractor=None, random_state=None):
+                 batch_size=64, max_iter=200, attractor="auto", random_state=None):
         self.hidden_layer_sizes = hidden_layer_sizes
         self.learning_rate_init = learning_rate_init
         self.l2 = l2
@@ -83,7 +85,7 @@ class BCRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         self.random_state = random_state
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y, sample_weight=None):
+    def fit(self, X, y, sample_weight=None, groups=None):
         """Train the network on (position, velocity) pairs.
 
         Parameters
@@ -91,12 +93,15 @@ class BCRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         X : array-like of shape (n_samples, n_dims)
         y : array-like of shape (n_samples, n_dims)
         sample_weight : array-like of shape (n_samples,), default=None
+        groups : array-like of shape (n_samples,), default=None
+            The demonstration of each sample (for ``attractor="auto"``, the
+            mean of their final positions); ``None`` finds them in the data.
 
         Returns
         -------
         self : BCRegressor
         """
-        Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
+        Z, Zdot, weights, _ = self._validate_demonstrations(X, y, sample_weight, groups)
         self.velocity_scale_ = rms_speed(Zdot, weights)
         self.mlp_ = MLPRegressor(
             hidden_layer_sizes=tuple(self.hidden_layer_sizes),

@@ -114,8 +114,10 @@ class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     n_components : int or "auto", default="auto"
         Number of Gaussian components over the positions; ``"auto"`` picks
         it by BIC, from 1 to ``max_components``.
-    attractor : array-like of shape (n_dims,), default=None
-        Target (units of ``X``); ``None`` means the origin.
+    attractor : "auto", array-like of shape (n_dims,) or None, default="auto"
+        The target, in the units of ``X``: ``"auto"`` is the mean of the
+        demonstrations' final positions, an array is used as given, ``None``
+        is the origin (as :class:`~plyds_sklearn.PolynomialDSRegressor`).
     eps : float, default=1e-2
         Margins: ``P >= eps I`` and ``A_k^T P + P A_k <= -eps I``
         (normalised units, velocities divided by their RMS).
@@ -174,7 +176,7 @@ class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
 
     _parameter_constraints = {
         "n_components": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"})],
-        "attractor": ["array-like", None],
+        "attractor": ["array-like", StrOptions({"auto"}), None],
         "eps": [Interval(Real, 0, None, closed="neither")],
         "max_components": [Interval(Integral, 1, None, closed="left")],
         "solver": [str],
@@ -182,7 +184,7 @@ class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         "random_state": ["random_state"],
     }
 
-    def __init__(self, n_components="auto", *, attractor=None, eps=1e-2, max_components=10,
+    def __init__(self, n_components="auto", *, attractor="auto", eps=1e-2, max_components=10,
                  solver="CLARABEL", solver_options=None, random_state=None):
         self.n_components = n_components
         self.attractor = attractor
@@ -193,7 +195,7 @@ class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         self.random_state = random_state
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y, sample_weight=None):
+    def fit(self, X, y, sample_weight=None, groups=None):
         """Fit the position mixture, ``P``, then the ``A_k``.
 
         Parameters
@@ -203,6 +205,9 @@ class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         y : array-like of shape (n_samples, n_dims)
             Velocities.
         sample_weight : array-like of shape (n_samples,), default=None
+        groups : array-like of shape (n_samples,), default=None
+            The demonstration of each sample (for ``attractor="auto"``, the
+            mean of their final positions); ``None`` finds them in the data.
 
         Returns
         -------
@@ -214,7 +219,7 @@ class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             If a convex step fails or the checked certificate does not hold.
         """
         check_solver(self.solver, self.solver_options)
-        Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
+        Z, Zdot, weights, _ = self._validate_demonstrations(X, y, sample_weight, groups)
         n_dims = Z.shape[1]
         if self.eps * n_dims >= 1:
             raise ValueError(

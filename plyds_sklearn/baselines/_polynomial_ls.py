@@ -8,7 +8,7 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import PolynomialFeatures
 
 from .._base import DynamicalSystemMixin
-from ..utils._sklearn import Interval, _fit_context
+from ..utils._sklearn import Interval, StrOptions, _fit_context
 
 __all__ = ["PolynomialLSRegressor"]
 
@@ -29,8 +29,10 @@ class PolynomialLSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     ----------
     alpha : int, default=3
         Half-degree of the field (degree ``2*alpha``).
-    attractor : array-like of shape (n_dims,), default=None
-        Target (units of ``X``); ``None`` is the origin.
+    attractor : "auto", array-like of shape (n_dims,) or None, default="auto"
+        The target, in the units of ``X``: ``"auto"`` is the mean of the
+        demonstrations' final positions, an array is used as given, ``None``
+        is the origin (as :class:`~plyds_sklearn.PolynomialDSRegressor`).
 
     Attributes
     ----------
@@ -49,22 +51,22 @@ class PolynomialLSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     >>> import numpy as np
     >>> from plyds_sklearn.baselines import PolynomialLSRegressor
     >>> X = np.random.default_rng(0).uniform(-1, 1, size=(200, 2))
-    >>> model = PolynomialLSRegressor(alpha=1).fit(X, -X + X**2)
+    >>> model = PolynomialLSRegressor(alpha=1, attractor=[0.0, 0.0]).fit(X, -X + X**2)
     >>> bool(np.allclose(model.predict(X), -X + X**2))
     True
     """
 
     _parameter_constraints = {
         "alpha": [Interval(Integral, 1, None, closed="left")],
-        "attractor": ["array-like", None],
+        "attractor": ["array-like", StrOptions({"auto"}), None],
     }
 
-    def __init__(self, alpha=3, *, attractor=None):
+    def __init__(self, alpha=3, *, attractor="auto"):
         self.alpha = alpha
         self.attractor = attractor
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y, sample_weight=None):
+    def fit(self, X, y, sample_weight=None, groups=None):
         """Fit the field by (weighted) least squares.
 
         Parameters
@@ -74,12 +76,15 @@ class PolynomialLSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         y : array-like of shape (n_samples, n_dims)
             Velocities.
         sample_weight : array-like of shape (n_samples,), default=None
+        groups : array-like of shape (n_samples,), default=None
+            The demonstration of each sample (for ``attractor="auto"``, the
+            mean of their final positions); ``None`` finds them in the data.
 
         Returns
         -------
         self : PolynomialLSRegressor
         """
-        Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
+        Z, Zdot, weights, _ = self._validate_demonstrations(X, y, sample_weight, groups)
         self.model_ = make_pipeline(
             PolynomialFeatures(2 * self.alpha, include_bias=False),
             LinearRegression(fit_intercept=False),

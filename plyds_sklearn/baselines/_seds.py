@@ -226,8 +226,10 @@ class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     objective : {"mse", "likelihood"}, default="mse"
         Velocity mean squared error, or negative log-likelihood of
         ``(x, xdot)`` under the mixture.
-    attractor : array-like of shape (n_dims,), default=None
-        Target (units of ``X``); ``None`` means the origin.
+    attractor : "auto", array-like of shape (n_dims,) or None, default="auto"
+        The target, in the units of ``X``: ``"auto"`` is the mean of the
+        demonstrations' final positions, an array is used as given, ``None``
+        is the origin (as :class:`~plyds_sklearn.PolynomialDSRegressor`).
     eps : float, default=1e-2
         Margin: ``A_k + A_k^T <= -2 eps I`` (normalised units, velocities
         divided by their RMS).
@@ -289,7 +291,7 @@ class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     _parameter_constraints = {
         "n_components": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"})],
         "objective": [StrOptions({"mse", "likelihood"})],
-        "attractor": ["array-like", None],
+        "attractor": ["array-like", StrOptions({"auto"}), None],
         "eps": [Interval(Real, 0, None, closed="neither")],
         "max_components": [Interval(Integral, 1, None, closed="left")],
         "max_iter": [Interval(Integral, 1, None, closed="left")],
@@ -297,7 +299,7 @@ class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         "random_state": ["random_state"],
     }
 
-    def __init__(self, n_components="auto", *, objective="mse", attractor=None, eps=1e-2,
+    def __init__(self, n_components="auto", *, objective="mse", attractor="auto", eps=1e-2,
                  max_components=10, max_iter=500, tol=1e-8, random_state=None):
         self.n_components = n_components
         self.objective = objective
@@ -309,7 +311,7 @@ class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         self.random_state = random_state
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y, sample_weight=None):
+    def fit(self, X, y, sample_weight=None, groups=None):
         """Fit the mixture under the stability constraints.
 
         Parameters
@@ -319,6 +321,9 @@ class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         y : array-like of shape (n_samples, n_dims)
             Velocities.
         sample_weight : array-like of shape (n_samples,), default=None
+        groups : array-like of shape (n_samples,), default=None
+            The demonstration of each sample (for ``attractor="auto"``, the
+            mean of their final positions); ``None`` finds them in the data.
 
         Returns
         -------
@@ -330,7 +335,7 @@ class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             If the checked margins fail (not expected: they hold by
             construction).
         """
-        Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
+        Z, Zdot, weights, _ = self._validate_demonstrations(X, y, sample_weight, groups)
         speed_scale = rms_speed(Zdot, weights)
         scaled = Zdot / speed_scale
         n_components = resolve_n_components(

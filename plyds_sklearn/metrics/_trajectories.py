@@ -4,6 +4,7 @@ import weakref
 
 import numpy as np
 
+from .._core._demonstrations import interval_moments, recover_demonstrations, split_at_jumps
 from ..utils._sklearn import check_is_fitted
 
 __all__ = [
@@ -22,20 +23,13 @@ __all__ = [
 
 
 def split_demonstrations(X, *, jump_factor=20.0):
-    """Index arrays of the demonstrations concatenated in ``X``.
+    """Index arrays of the demonstrations concatenated in ``X`` in time order.
 
     A new demonstration starts where consecutive positions jump by more than
-    ``jump_factor`` times the median step (demonstrations are dense in time,
-    and each ends at the attractor while the next starts far from it).
-
-    Parameters
-    ----------
-    X : array-like of shape (n_samples, n_dims)
-    jump_factor : float, default=20.0
-
-    Returns
-    -------
-    demos : list of ndarray of int
+    ``jump_factor`` times the median step
+    (:func:`~plyds_sklearn._core._demonstrations.split_at_jumps`; with the
+    velocities and for rows in any order,
+    :func:`~plyds_sklearn._core._demonstrations.recover_demonstrations`).
 
     Examples
     --------
@@ -43,22 +37,7 @@ def split_demonstrations(X, *, jump_factor=20.0):
     >>> [d.tolist() for d in split_demonstrations(X)]
     [[0, 1, 2], [3, 4]]
     """
-    X = np.asarray(X, dtype=float)
-    steps = np.linalg.norm(np.diff(X, axis=0), axis=1)
-    if steps.size == 0:
-        return [np.arange(len(X))]
-    typical = np.median(steps[steps > 0]) if np.any(steps > 0) else 1.0
-    starts = np.flatnonzero(steps > jump_factor * typical) + 1
-    return np.split(np.arange(len(X)), starts)
-
-
-def _interval_moments(X, velocities):
-    # the two sums of the least-squares time step: sum <dx_k, v_k> and sum |v_k|^2,
-    # v_k the mean velocity over step k
-    X = np.asarray(X, dtype=float)
-    velocities = np.asarray(velocities, dtype=float)
-    mean_velocity = 0.5 * (velocities[1:] + velocities[:-1])
-    return float(np.sum(np.diff(X, axis=0) * mean_velocity)), float(np.sum(mean_velocity**2))
+    return split_at_jumps(X, jump_factor=jump_factor)
 
 
 def sample_interval(X, velocities):
@@ -96,7 +75,7 @@ def sample_interval(X, velocities):
     >>> round(sample_interval(X, V), 6)
     0.01
     """
-    along, power = _interval_moments(X, velocities)
+    along, power = interval_moments(X, velocities)
     if not power > 0:
         raise ValueError("cannot estimate the time step: the demonstration does not move.")
     return along / power
@@ -445,12 +424,15 @@ class _LastRollouts:
 
     def errors(self, estimator, X, y, *, dt, horizon, max_points):
         X = np.ascontiguousarray(X, dtype=float)
-        demos = split_demonstrations(X)
+        if y is not None:  # rows in any order: the velocities tell the time order
+            y = np.asarray(y, dtype=float)
+            demos = recover_demonstrations(X, y)[0]
+        else:
+            demos = split_demonstrations(X)
         if isinstance(dt, str):  # "infer": each demonstration's own
             if y is None:
                 raise ValueError("a rollout scorer with dt='infer' needs the velocities y "
                                  "of the demonstrations it scores.")
-            y = np.asarray(y, dtype=float)
             dt = tuple(sample_interval(X[idx], y[idx]) for idx in demos)
         key = (weakref.ref(estimator), hash(X.tobytes()), X.shape, dt, horizon, max_points)
         if self._key is None or key[1:] != self._key[1:] or self._key[0]() is not estimator:

@@ -7,9 +7,10 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils import check_random_state
 
 from .._base import DynamicalSystemMixin, rms_speed
-from .._core._folds import demonstration_groups, sampling_time
+from .._core._demonstrations import demonstration_labels
+from .._core._folds import sampling_time
 from ..utils._optional import import_optional
-from ..utils._sklearn import Interval, _fit_context
+from ..utils._sklearn import Interval, StrOptions, _fit_context
 from ._point_mass import make_point_mass_env
 
 __all__ = ["GAILRegressor", "tanh_mlp"]
@@ -79,8 +80,10 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         PPO's discount (the paper's).
     start_noise : float, default=0.02
         Noise on the episodes' starts, as a fraction of the data's scale.
-    attractor : array-like of shape (n_dims,), default=None
-        Target (units of ``X``), used only for the normalisation.
+    attractor : "auto", array-like of shape (n_dims,) or None, default="auto"
+        The target, in the units of ``X``: ``"auto"`` is the mean of the
+        demonstrations' final positions, an array is used as given, ``None``
+        is the origin (as :class:`~plyds_sklearn.PolynomialDSRegressor`).
     random_state : int, RandomState instance or None, default=None
 
     Attributes
@@ -124,14 +127,14 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         "demo_batch_size": [Interval(Integral, 1, None, closed="left")],
         "gamma": [Interval(Real, 0, 1, closed="right")],
         "start_noise": [Interval(Real, 0, None, closed="left")],
-        "attractor": ["array-like", None],
+        "attractor": ["array-like", StrOptions({"auto"}), None],
         "random_state": ["random_state"],
     }
 
     def __init__(self, n_timesteps=200_000, *, horizon=100, n_envs=4,
                  policy_hidden=(64, 64), discriminator_hidden=(256, 256),
                  discriminator_learning_rate=1e-4, n_disc_updates_per_round=2,
-                 demo_batch_size=128, gamma=0.99, start_noise=0.02, attractor=None,
+                 demo_batch_size=128, gamma=0.99, start_noise=0.02, attractor="auto",
                  random_state=None):
         self.n_timesteps = n_timesteps
         self.horizon = horizon
@@ -175,10 +178,10 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         from stable_baselines3 import PPO
         from stable_baselines3.common.vec_env import DummyVecEnv
 
-        Z, Zdot, weights = self._validate_demonstrations(X, y)
-        labels, _ = demonstration_groups(Z, n_blocks=1)  # one demo stays whole
-        starts = np.array([Z[labels == k][0] for k in np.unique(labels)])
-        duration = sampling_time(Z, Zdot, labels) * np.median(np.bincount(labels))
+        Z, Zdot, weights, demos = self._validate_demonstrations(X, y)
+        labels = demonstration_labels(demos, len(Z))
+        starts = np.array([Z[demo[0]] for demo in demos])
+        duration = sampling_time(Z, Zdot, labels) * np.median([len(d) for d in demos])
         self.velocity_scale_ = rms_speed(Zdot, weights)
         actions = Zdot / self.velocity_scale_
         self.action_bound_ = 3.0 * float(np.max(np.abs(actions)))

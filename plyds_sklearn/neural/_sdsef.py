@@ -9,7 +9,7 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils import check_random_state
 
 from .._base import DynamicalSystemMixin, rms_speed
-from ..utils._sklearn import Interval, _fit_context, check_is_fitted
+from ..utils._sklearn import Interval, StrOptions, _fit_context, check_is_fitted
 from ._flow import (
     SPEED_FLOOR,
     flow_velocity,
@@ -95,8 +95,10 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         ``X`` (every k-th: each demonstration keeps its shape). An epoch
         costs 20 random-feature networks per sample (about 0.1 ms per sample
         on one core of this package's reference machine); ``None`` uses all.
-    attractor : array-like of shape (n_dims,), default=None
-        Target (units of ``X``); ``None`` is the origin.
+    attractor : "auto", array-like of shape (n_dims,) or None, default="auto"
+        The target, in the units of ``X``: ``"auto"`` is the mean of the
+        demonstrations' final positions, an array is used as given, ``None``
+        is the origin (as :class:`~plyds_sklearn.PolynomialDSRegressor`).
     random_state : int, RandomState instance or None, default=None
         Seeds the random features and the speed network's initial weights.
 
@@ -158,7 +160,7 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         "n_iter_no_change": [Interval(Integral, 1, None, closed="left")],
         "tol": [Interval(Real, 0, None, closed="left")],
         "max_samples": [Interval(Integral, 2, None, closed="left"), None],
-        "attractor": ["array-like", None],
+        "attractor": ["array-like", StrOptions({"auto"}), None],
         "random_state": ["random_state"],
     }
 
@@ -166,7 +168,7 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
                  speed_hidden=(100, 100), min_speed=0.2, learning_rate=1e-3,
                  max_iter=1000, l2=1e-10,
                  clip_value=0.1, n_iter_no_change=250, tol=1e-4, max_samples=1000,
-                 attractor=None,
+                 attractor="auto",
                  random_state=None):
         self.n_layers = n_layers
         self.n_features = n_features
@@ -189,7 +191,7 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         super().__setstate__(state)
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y, sample_weight=None):
+    def fit(self, X, y, sample_weight=None, groups=None):
         """Train the flow and the speed network on (position, velocity) pairs.
 
         Parameters
@@ -199,6 +201,9 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         y : array-like of shape (n_samples, n_dims)
             Demonstrated velocities.
         sample_weight : array-like of shape (n_samples,), default=None
+        groups : array-like of shape (n_samples,), default=None
+            The demonstration of each sample (for ``attractor="auto"``, the
+            mean of their final positions); ``None`` finds them in the data.
 
         Returns
         -------
@@ -206,7 +211,7 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         """
         from ._training import fit_flow  # needs PyTorch
 
-        Z, Zdot, weights = self._validate_demonstrations(X, y, sample_weight)
+        Z, Zdot, weights, _ = self._validate_demonstrations(X, y, sample_weight, groups)
         if Z.shape[1] < 2:
             raise ValueError(
                 "SDSEFRegressor needs positions of at least 2 coordinates (a coupling "
