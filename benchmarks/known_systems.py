@@ -73,14 +73,18 @@ from plyds_sklearn._core._demonstrations import recover_demonstrations
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
 SCALE = 50.0  # L, the box half-width in "mm"
-METHODS = ["PLYDS", "PLYDS-no-prior", "PLYDS-CV", "LPV-DS", "SEDS"]
+METHODS = ["PLYDS", "PLYDS-no-prior", "PLYDS-smoothing", "PLYDS-CV", "LPV-DS", "SEDS"]
 # PLYDS-no-prior plus one of the default's priors: which one moves the field error
 # (not run unless asked with --methods)
-ONE_PRIOR_METHODS = ["PLYDS-smoothing", "PLYDS-tube", "PLYDS-lead-in", "PLYDS-trim"]
+ONE_PRIOR_METHODS = ["PLYDS-tube", "PLYDS-lead-in", "PLYDS-trim"]
+# the fits without the tube, the lead-in and the trim, with or without the
+# curvature prior: the best of them on each system is the field reference
+PRIOR_FREE = ("PLYDS-no-prior", "PLYDS-smoothing")
+BEST_PRIOR_FREE = "best prior-free"
 QUICK_METHODS = ["PLYDS", "PLYDS-no-prior"]
 # the summary's two references: field error against the plain certified fit,
 # rollouts against the baseline the LASA tables compare with
-FIELD_REFERENCE = "PLYDS-no-prior"
+FIELD_REFERENCE = BEST_PRIOR_FREE
 ROLLOUT_REFERENCE = "LPV-DS"
 METRICS = ["field_error", "test_mse", "test_rdtw", "test_final_error",
            "test_final_origin", "attractor_error", "fit_time"]
@@ -408,9 +412,24 @@ def _geo_ratio(rows, method, reference, metric):
     return f"{geo:.3g} (max {ratios[worst]:.3g}, {worst})"
 
 
+def _with_best_prior_free(rows):
+    """The rows and, per system, a row of the smallest field error of the
+    prior-free fits (:data:`PRIOR_FREE`)."""
+    best = []
+    for system in dict.fromkeys(r["system"] for r in rows):
+        errors = [_value(r, "field_error") for r in rows
+                  if r["system"] == system and r["method"] in PRIOR_FREE]
+        errors = [e for e in errors if np.isfinite(e)]
+        if errors:
+            best.append({"system": system, "method": BEST_PRIOR_FREE,
+                         "field_error": min(errors)})
+    return rows + best
+
+
 def summarise(rows):
     """Markdown: one line per (system, method), then one per method with its
-    geometric-mean ratios to the references and its certified fits."""
+    geometric-mean ratios to the references (the field error's to the best
+    prior-free fit of the system) and its certified fits."""
     def cell(row, metric):
         value = _value(row, metric)
         return f"{value:.3g}" if np.isfinite(value) else "-"
@@ -438,7 +457,7 @@ def summarise(rows):
         certified = sum(r.get("certified") == "True" for r in group)
         times = [_value(r, "fit_time") for r in group]
         lines.append(f"| {method} | {ok}/{len(group)} | {certified}/{len(group)} | "
-                     f"{_geo_ratio(rows, method, FIELD_REFERENCE, 'field_error')} | "
+                     f"{_geo_ratio(_with_best_prior_free(rows), method, FIELD_REFERENCE, 'field_error')} | "
                      f"{_geo_ratio(rows, method, ROLLOUT_REFERENCE, 'test_rdtw')} | "
                      f"{np.nanmean(times):.3g} |")
     return "\n".join(lines) + "\n"
@@ -467,8 +486,18 @@ def main(argv=None):
                         help="one 2-D system, two methods, small data: a smoke test")
     parser.add_argument("--n-jobs", type=int, default=1)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    parser.add_argument("--from-csv", action="store_true",
+                        help="only rebuild the tables from <out>/known_systems.csv")
     args = parser.parse_args(argv)
 
+    if args.from_csv:
+        rows = list(csv.DictReader(open(args.out / "known_systems.csv", newline="")))
+        table = summarise(rows)
+        text = (args.out / "known_systems.md").read_text()
+        header = text[:text.index("| system |")] if "| system |" in text else ""
+        (args.out / "known_systems.md").write_text(header + table)
+        print(table)
+        return 0
     start = perf_counter()
     systems = make_systems(args.quick)
     if args.systems:
