@@ -11,6 +11,7 @@ from sklearn.exceptions import ConvergenceWarning
 from ._base import DynamicalSystemMixin
 from ._core._certified_fit import fit_certified_field
 from ._core._conic import check_solver
+from ._core._demonstrations import count_demonstrations
 from ._core._lyapunov import lyapunov_gradients, lyapunov_values
 from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
 from ._core._smoothness import default_smoothing
@@ -420,8 +421,8 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         demos = self._normalise(X, y, sample_weight, groups)
         alpha, beta = default_degrees(self.n_features_in_, self.alpha, self.beta)
         self._check_margin(beta)
-        smoothing = (default_smoothing(len(demos[3])) if self.smoothing == "auto"
-                     else self.smoothing)
+        smoothing = (default_smoothing(count_demonstrations(demos[3]))
+                     if self.smoothing == "auto" else self.smoothing)
         Z, Zdot, weights = self._training_data(*demos)
         result = fit_certified_field(
             Z, Zdot, sample_weight=weights,

@@ -154,3 +154,18 @@ def test_a_per_axis_scaler_in_front_warns(sine):
         warnings.simplefilter("error", UserWarning)
         PolynomialDSRegressor(alpha=1, beta=1).fit(X / 7.0, y / 7.0)
     assert demonstration_warnings(X, y, split_at_jumps(X), np.zeros(2)) == []
+
+
+def test_shuffled_rows_without_groups_fit_about_as_recorded(sine):
+    X, y, groups, motion = sine
+    ordered = PolynomialDSRegressor(alpha=2, beta=1).fit(X, y)
+    shuffled = np.random.default_rng(5).permutation(len(X))
+    chained = PolynomialDSRegressor(alpha=2, beta=1).fit(X[shuffled], y[shuffled])
+    assert chained.certificate_.verified
+    # the chains' short fragments are not counted as demonstrations
+    assert chained.smoothing_ == ordered.smoothing_
+    held_out = motion.groups >= 4
+    errors = [np.mean(np.sum((m.predict(motion.data[held_out])
+                              - motion.target[held_out]) ** 2, axis=1))
+              for m in (ordered, chained)]
+    assert errors[1] == pytest.approx(errors[0], rel=0.02)

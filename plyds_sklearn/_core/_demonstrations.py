@@ -26,7 +26,8 @@ recovered (kept where it is the recording order already).
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["chain_in_time", "demonstration_labels", "interval_moments", "recover_demonstrations",
+__all__ = ["chain_in_time", "count_demonstrations", "demonstration_labels",
+           "interval_moments", "recover_demonstrations",
            "split_at_jumps", "time_order_consistency"]
 
 # a new demonstration starts where consecutive positions jump by this many
@@ -42,6 +43,9 @@ _N_CANDIDATES = 12
 _MAX_SIN2 = 0.5
 # a link's cost is its length times 1 + this * sin^2 of its angle to the velocity
 _MISALIGNMENT_COST = 100.0
+# a chain shorter than this fraction of the median one is a fragment, not a
+# demonstration (the samples a chaining of shuffled rows could not place)
+_FRAGMENT_FRACTION = 0.1
 # two chains are joined across a gap of at most this many median links
 _JOIN_STEPS = 5.0
 
@@ -161,8 +165,9 @@ def _candidate_links(X, velocities):
     v_src, v_dst = velocities[src], velocities[dst]
     mean_velocity = 0.5 * (v_src + v_dst)
     mean_speed = np.linalg.norm(mean_velocity, axis=1)
-    ahead_src = np.sum(step * v_src, axis=1) > 0
-    # a sample at rest (the end of a motion) can be reached from any side
+    # a sample at rest (the start or the end of a motion) links to and is reached
+    # from any side
+    ahead_src = (np.sum(step * v_src, axis=1) > 0) | ~np.any(v_src != 0, axis=1)
     ahead_dst = (np.sum(step * v_dst, axis=1) > 0) | ~np.any(v_dst != 0, axis=1)
     keep = ahead_src & ahead_dst & (mean_speed > 0)
     src, dst, length = src[keep], dst[keep], length[keep]
@@ -272,8 +277,12 @@ def _join_chains(chains, X, velocities, typical):
     b_idx = np.array([h for n in near for h in n], dtype=int)
     step = X[heads[b_idx]] - X[tails[a_idx]]
     gaps = np.linalg.norm(step, axis=1)
-    ahead = ((np.sum(step * velocities[tails[a_idx]], axis=1) > 0)
-             & (np.sum(step * velocities[heads[b_idx]], axis=1) > 0)
+    # a head at rest (a motion's final sample, repeated at one point by several
+    # demonstrations) can be reached from any side
+    head_at_rest = ~np.any(velocities[heads[b_idx]] != 0, axis=1)
+    tail_at_rest = ~np.any(velocities[tails[a_idx]] != 0, axis=1)
+    ahead = (((np.sum(step * velocities[tails[a_idx]], axis=1) > 0) | tail_at_rest)
+             & ((np.sum(step * velocities[heads[b_idx]], axis=1) > 0) | head_at_rest)
              & (gaps > 0) & (a_idx != b_idx))
     a_idx, b_idx, gaps = a_idx[ahead], b_idx[ahead], gaps[ahead]
     pairs = np.column_stack([a_idx, b_idx])[np.lexsort((b_idx, a_idx, gaps))]
@@ -382,3 +391,21 @@ def demonstration_labels(demos, n_samples):
     for label, demo in enumerate(demos):
         labels[demo] = label
     return labels
+
+
+def count_demonstrations(demos):
+    """How many demonstrations ``demos`` are, fragments of a chaining left out.
+
+    A chain shorter than a tenth of the median one is a piece of a demonstration
+    that :func:`chain_in_time` could not place (a sample at rest, repeated at one
+    point by several demonstrations, say), not one of its own. Demonstrations in
+    recording order are of comparable lengths, and all count.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> count_demonstrations([np.arange(100), np.arange(90), np.arange(3)])
+    2
+    """
+    lengths = np.array([len(demo) for demo in demos])
+    return max(int(np.sum(lengths >= _FRAGMENT_FRACTION * np.median(lengths))), 1)
