@@ -182,20 +182,14 @@ def main(argv=None):
         lpvds = LPVDSRegressor(random_state=0)
         lpv_time = median_time(lambda: lpvds.fit(X[train], y[train]), repeats)
         print()
-        # the default grid (no prior among its candidates); with every fold
-        # certified, the grid of one prior setting (the estimator's defaults) the
-        # figures before December 2026 were measured with (the quick run skips it)
-        one_prior = {"tube_widths": (0.05,), "lead_ins": ("auto",), "trim_starts": (0.05,)}
-        variants = [("auto", {})] + ([] if args.quick else [("certified", one_prior)])
-        for fold_fits, grid in variants:
-            search = PolynomialDSRegressorCV(fold_fits=fold_fits, **grid)
+        for fold_fits in ("auto", "certified"):
+            search = PolynomialDSRegressorCV(fold_fits=fold_fits)
             cv_time = median_time(lambda: search.fit(X[train], y[train],
                                                      groups=angle.groups[train]), repeats)
-            print(f"PolynomialDSRegressorCV(fold_fits={fold_fits!r}"
-                  f"{', one prior setting' if grid else ''}) on Angle (5 demos): "
+            print(f"PolynomialDSRegressorCV(fold_fits={fold_fits!r}) on Angle (5 demos): "
                   f"{cv_time:.2f} s, {len(search.cv_results_['params'])} candidates x "
                   f"{search.n_splits_} folds; one LPV-DS fit {lpv_time:.2f} s: "
-                  f"ratio {cv_time / lpv_time:.2f} (target <= 1.5)")
+                  f"ratio {cv_time / lpv_time:.2f} (target <= 1)")
 
     # rollout of 10 000 starts x 1000 steps
     model = PolynomialDSRegressor(alpha=3, beta=1).fit(X, y)

@@ -41,7 +41,9 @@ is represented in both the training and the test demonstrations.
 
 Methods: ``PLYDS`` is ``PolynomialDSRegressor()`` with its defaults;
 ``PLYDS-no-prior`` the same with the curvature, tube, lead-in priors and the
-start trim off; ``PLYDS-CV`` is ``PolynomialDSRegressorCV()`` fitted with the
+start trim off; ``PLYDS-CV-free`` the same search with no prior among its candidates too
+(``tube_widths=(0, 0.05), lead_ins=(0, "auto"), trim_starts=(0, 0.05)``);
+``PLYDS-CV`` is ``PolynomialDSRegressorCV()`` fitted with the
 demonstration labels as groups; ``LPV-DS`` (the reference) and ``SEDS`` with
 ``random_state=0`` and their defaults (components by BIC); ``BC`` with the
 settings of ``benchmarks.lasa.make_methods``.
@@ -106,7 +108,7 @@ MIRRORED = (2, 3, 6)
 SETS = {"evaluation": EVALUATION_MOTIONS, "tuning": list(COMPOSED)}
 PAPER_MOTIONS = {"GShape", "PShape", "Sine", "Worm", "Angle", "CShape", "NShape",
                  "DoubleBendedLine"}
-METHODS = ["PLYDS", "PLYDS-no-prior", "PLYDS-CV", "LPV-DS", "SEDS", "BC"]
+METHODS = ["PLYDS", "PLYDS-no-prior", "PLYDS-CV", "PLYDS-CV-free", "LPV-DS", "SEDS", "BC"]
 QUICK_METHODS = ["PLYDS", "LPV-DS"]
 REFERENCE_METHOD = "LPV-DS"
 QUICK_SUBSAMPLE = 8
@@ -217,6 +219,9 @@ def make_methods(quick=False):
         "PLYDS-no-prior": PolynomialDSRegressor(smoothing=0.0, tube_width=0.0,
                                                 lead_in=0.0, trim_start=0.0),
         "PLYDS-CV": PolynomialDSRegressorCV(),
+        # the search whose grid can switch the tube, the lead-in and the trim off
+        "PLYDS-CV-free": PolynomialDSRegressorCV(tube_widths=(0.0, 0.05), lead_ins=(0.0, "auto"),
+                                                 trim_starts=(0.0, 0.05)),
         "LPV-DS": LPVDSRegressor(random_state=0),
         "SEDS": SEDSRegressor(random_state=0),
         # the LASA benchmark's settings, so that the two benchmarks' BC agree
@@ -275,7 +280,7 @@ def evaluate(set_name, method, estimator, motion_name, *, subsample=1, blas_thre
         warnings.simplefilter("ignore")  # convergence warnings of the baselines
         try:
             start = perf_counter()
-            if method == "PLYDS-CV":
+            if method.startswith("PLYDS-CV"):
                 model.fit(X, y, groups=groups)
             else:
                 model.fit(X, y)
@@ -368,7 +373,8 @@ def summarise(rows, set_name):
             f"| {num(r['test_rollout_mse'])} | {num(r['test_final_error_pct'], '.2g')} "
             f"| {r['certified'] or '-'} | {r['rechecked'] or '-'} "
             f"| {num(r['fit_time'], '.1f')} |")
-    methods = list(dict.fromkeys(r["method"] for r in rows))
+    present = set(r["method"] for r in rows)
+    methods = [m for m in METHODS if m in present] + sorted(present - set(METHODS))
     n_motions = len({r["motion"] for r in rows})
     reference = REFERENCE_METHOD if REFERENCE_METHOD in methods else None
     lines += ["", f"Ratios to {reference or REFERENCE_METHOD} per motion (below 1: "
@@ -406,6 +412,14 @@ def write_csv(rows, path):
         writer.writerows(rows)
 
 
+def _from_text(value):
+    # a CSV cell back to the number or text it was written from
+    try:
+        return float(value)
+    except ValueError:
+        return value
+
+
 def main(argv=None):
     """Run a set of the multi-route benchmark and write its CSV and markdown table.
 
@@ -434,7 +448,17 @@ def main(argv=None):
                         help="BLAS threads per job (default 1)")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--from-csv", action="store_true",
+                        help="only rebuild the table from <out>/multi_route_<set>.csv")
     args = parser.parse_args(argv)
+    if args.from_csv:
+        stem = f"multi_route_{args.set}"
+        rows = [{key: _from_text(value) for key, value in row.items()}
+                for row in csv.DictReader(open(args.out / f"{stem}.csv", newline=""))]
+        table = summarise(rows, args.set)
+        (args.out / f"{stem}.md").write_text(table)
+        print(table)
+        return 0
     unknown = set(args.motions or ()) - set(SETS[args.set])
     if unknown:
         parser.error(f"not in the {args.set} set: {sorted(unknown)}; "

@@ -164,21 +164,27 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     betas : array-like of int or "auto", default="auto"
         Half-degrees of the Lyapunov function to try; ``"auto"`` is the
         automatic one for the data's dimension (2 in 2-D, 1 in 3-D).
-    tube_widths : array-like of float, default=(0.0, 0.05)
+    tube_widths : array-like of float, default=(0.05,)
         Widths of the tube prior (corrective samples) to try, each in
         ``[0, 0.5)``; ``0`` is no tube. With a rollout ``scoring``, a grid
         such as ``(0.03, 0.08)`` adapts it to the motion.
-    trim_starts : array-like of float, default=(0.0, 0.05)
+    trim_starts : array-like of float, default=(0.05,)
         Start trims to try (``trim_start`` of :class:`PolynomialDSRegressor`,
         each in ``[0, 1)``; ``0`` keeps every sample); with
         ``scoring="rollout_mse"``, a grid such as ``(0.02, 0.05, 0.1)``
         adapts to how long the demonstrations linger at their starts.
-    lead_ins : array-like of float or "auto", default=(0.0, "auto")
+    lead_ins : array-like of float or "auto", default=("auto",)
         Lead-in lengths to try (``lead_in`` of :class:`PolynomialDSRegressor`,
-        each in ``[0, 0.5]`` or ``"auto"``); ``0`` is no lead-in. With the
-        zeros of ``tube_widths`` and ``trim_starts``, the default grid can
-        choose no prior at all (where the data cover the region, e.g.
-        trajectories from scattered starts, the priors only bias the field).
+        each in ``[0, 0.5]`` or ``"auto"``); ``0`` is no lead-in. With
+        ``tube_widths=(0, 0.05), lead_ins=(0, "auto"), trim_starts=(0,
+        0.05)`` the search can choose no prior at all, which is right where
+        the demonstrations are trajectories of a field from scattered starts
+        (known systems: field error 1.16 times the best prior-free fit's,
+        against 2.9 for the defaults). It is not the default: the velocity
+        score does not see what the tube and the lead-in are for, and on LASA
+        it switched them off at the rollouts' expense (paper protocol,
+        rollout relative DTW 1.40 of LPV-DS's against 0.71; see the user
+        guide).
     cv : int, cross-validation generator or iterable, default=3
         An int is the number of folds of a ``GroupKFold`` over the
         demonstrations (at most one per demonstration); a splitter is called
@@ -296,9 +302,8 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     >>> model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1])
     >>> model.fit(X, y, groups=groups).certificate_.verified
     True
-    >>> # 2 alphas x 2 smoothings x 8 prior settings (each prior on or off)
     >>> model.alpha_ in (2, 3), len(model.cv_results_["params"])
-    (True, 32)
+    (True, 4)
     """
 
     _parameter_constraints = {
@@ -322,9 +327,9 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         alphas="auto",
         smoothings=(1e-6, 1e-5, 1e-4),
         betas="auto",
-        tube_widths=(0.0, 0.05),
-        trim_starts=(0.0, 0.05),
-        lead_ins=(0.0, "auto"),
+        tube_widths=(0.05,),
+        trim_starts=(0.05,),
+        lead_ins=("auto",),
         *,
         cv=3,
         scoring=None,

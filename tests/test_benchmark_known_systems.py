@@ -32,7 +32,7 @@ def test_quick_run_writes_finite_certified_rows(known_systems, tmp_path, capsys)
         assert 0 < float(row["test_rdtw"]) < 1
     table = (tmp_path / "known_systems.md").read_text()
     assert "| poly-2d | PLYDS |" in table
-    assert "geo-mean field_error / PLYDS-no-prior" in table
+    assert "geo-mean field_error / best prior-free" in table
     assert "| PLYDS-no-prior | 1/1 | 1/1 | 1 (max 1, poly-2d)" in table
     assert "| poly-2d | PLYDS |" in capsys.readouterr().out
 

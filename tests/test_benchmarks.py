@@ -174,6 +174,6 @@ def test_quick_speed_benchmark_prints_every_figure(lasa_benchmark, capsys):
     assert rows and all(r["verified"] and r["ratio"] > 0 for r in rows)
     assert all(r["solve"] > 0 and r["factor"] > 0 for r in rows)  # the profile saw the stages
     out = capsys.readouterr().out
-    # the default search against LPV-DS (the certified folds only in the full run)
-    assert "PolynomialDSRegressorCV(fold_fits='auto') on Angle" in out
+    for fold_fits in ("auto", "certified"):  # the search both ways against LPV-DS
+        assert f"PolynomialDSRegressorCV(fold_fits={fold_fits!r})" in out
     assert "rollout 1000 starts x 100 steps" in out
