@@ -19,7 +19,7 @@ from ._polynomial_ds import PolynomialDSRegressor, PolynomialLyapunov
 from ._polynomial_ds_cv import PolynomialDSRegressorCV
 from ._core._sos import Certificate
 from .baselines import BCRegressor, LPVDSRegressor, PolynomialLSRegressor, SEDSRegressor
-from .exceptions import CertificateError
+from .exceptions import CertificateError, DemonstrationWarning
 from ._verify import verify_certificate
 
 __version__ = "0.1.0"
@@ -28,6 +28,7 @@ __all__ = [
     "BCRegressor",
     "Certificate",
     "CertificateError",
+    "DemonstrationWarning",
     "LPVDSRegressor",
     "PolynomialDSRegressor",
     "PolynomialDSRegressorCV",

@@ -14,6 +14,7 @@ import numpy as np
 from ._core._demonstrations import recover_demonstrations
 from ._core._rollout import check_rollout_arguments, rk4_rollout
 from ._core._targets import demonstration_warnings, final_positions, resolve_attractor
+from .exceptions import DemonstrationWarning
 from .utils._sklearn import check_is_fitted, validate_data
 
 __all__ = ["DynamicalSystemMixin", "check_velocity_shape", "rms_speed", "unchecked_velocity"]
@@ -118,7 +119,7 @@ class DynamicalSystemMixin:
         # positive: X is not one point
         scale = float(np.max(np.abs(X - attractor)))
         for message in demonstration_warnings(X, y, demos, attractor):
-            warnings.warn(message, UserWarning, stacklevel=3)
+            warnings.warn(message, DemonstrationWarning, stacklevel=3)
         self.attractor_ = attractor
         self.scale_ = scale
         self.max_demo_speed_ = float(speeds.max())

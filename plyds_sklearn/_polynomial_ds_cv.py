@@ -26,7 +26,7 @@ from ._polynomial_ds import PolynomialDSRegressor
 from ._core._smoothness import curvature_factor, smoothing_box
 from ._core._sos import default_degrees
 from ._core._tube import default_lead_in
-from .exceptions import CertificateError
+from .exceptions import CertificateError, DemonstrationWarning
 from .metrics import make_rollout_scorer, paper_mse_scorer
 from .utils._sklearn import Interval, StrOptions, _fit_context, validate_data
 
@@ -124,7 +124,9 @@ def _fold_scores(base, candidates, X, y, sample_weight, labels, train, test, sco
     for params in candidates:
         model = clone(base).set_params(**params)
         start = perf_counter()
-        demos = model._normalise(X_train, y_train, sw, fold_groups)
+        with warnings.catch_warnings():  # the refit on all the data warns once
+            warnings.simplefilter("ignore", DemonstrationWarning)
+            demos = model._normalise(X_train, y_train, sw, fold_groups)
         key = tuple(params[k] for k in PRIOR_KEYS)
         if key not in shared:
             same = [c for c in candidates if tuple(c[k] for k in PRIOR_KEYS) == key]

@@ -1,6 +1,6 @@
 """Exceptions and warnings of plyds-sklearn."""
 
-__all__ = ["CertificateError"]
+__all__ = ["CertificateError", "DemonstrationWarning"]
 
 
 class CertificateError(RuntimeError):
@@ -21,4 +21,15 @@ class CertificateError(RuntimeError):
     ...     print(exc)
     >>> model.certificate_.verified
     True
+    """
+
+
+class DemonstrationWarning(UserWarning):
+    """The demonstrations disagree with the attractor or with themselves.
+
+    Warned by ``fit`` (:func:`~plyds_sklearn._core._targets.demonstration_warnings`):
+    no sample near the attractor or no slowing down there, demonstrations at
+    rest elsewhere, or velocities whose time scale differs from axis to axis
+    (a per-axis scaler in front of the estimator). A subclass of
+    ``UserWarning``, so that it can be filtered on its own.
     """

@@ -23,9 +23,6 @@ from plyds_sklearn import (
 from plyds_sklearn.neural import SDSEFRegressor
 from plyds_sklearn.safety import SafetyFilter
 
-# one prior setting (the single estimator's defaults), as the CV's grid was
-# before it offered no prior: the tests' grids stay small
-ONE_PRIOR = {"tube_widths": [0.05], "lead_ins": ["auto"], "trim_starts": [0.05]}
 # small, fast instances of every estimator (one table, as in imbalanced-learn)
 ESTIMATORS = [
     PolynomialDSRegressor(alpha=1),
@@ -35,7 +32,7 @@ ESTIMATORS = [
                 random_state=0),
     PolynomialLSRegressor(alpha=1),
     PolynomialDSRegressorCV(alphas=[1], smoothings=[1e-4, 1e-3], betas=[1], cv=2,
-                            n_blocks=2, **ONE_PRIOR),
+                            n_blocks=2),
     SafetyFilter(PolynomialDSRegressor(alpha=1)),
 ]
 # each estimator's own hyperparameter grid for GridSearchCV

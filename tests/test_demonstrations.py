@@ -10,7 +10,12 @@ from sklearn.model_selection import GroupKFold, cross_validate
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
-from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor, SEDSRegressor
+from plyds_sklearn import (
+    LPVDSRegressor,
+    PolynomialDSRegressor,
+    PolynomialDSRegressorCV,
+    SEDSRegressor,
+)
 from plyds_sklearn._core._demonstrations import (
     chain_in_time,
     recover_demonstrations,
@@ -19,6 +24,7 @@ from plyds_sklearn._core._demonstrations import (
 )
 from plyds_sklearn._core._targets import axis_time_steps, demonstration_warnings
 from plyds_sklearn.datasets import load_lasa
+from plyds_sklearn.exceptions import DemonstrationWarning
 
 # predictions of two fits of the same data whose rows differ only in order:
 # the same convex programs up to the summation order of their data (1e-16
@@ -128,7 +134,7 @@ def test_an_explicit_attractor_is_used_as_given_and_checked(sine):
     target = np.array([0.0, 0.0])
     model = PolynomialDSRegressor(alpha=2, beta=1, attractor=target).fit(X, y)
     assert_allclose(model.attractor_, target)
-    with pytest.warns(UserWarning, match="come to rest away from the attractor"):
+    with pytest.warns(DemonstrationWarning, match="come to rest away from the attractor"):
         PolynomialDSRegressor(alpha=1, beta=1, attractor=[-3.0, 4.0]).fit(X, y)
 
 
@@ -136,9 +142,9 @@ def test_recordings_that_stop_short_warn(sine):
     X, y, groups, _ = sine
     # the last 50 samples of each recording (of 1000) cut: the motion still goes on
     moving = np.concatenate([np.flatnonzero(groups == g)[:-10] for g in range(4)])
-    with pytest.warns(UserWarning, match="do not vanish near the attractor"):
+    with pytest.warns(DemonstrationWarning, match="do not vanish near the attractor"):
         PolynomialDSRegressor(alpha=1, beta=1).fit(X[moving], y[moving])
-    with pytest.warns(UserWarning, match="never reach"):
+    with pytest.warns(DemonstrationWarning, match="never reach"):
         PolynomialDSRegressor(alpha=1, beta=1, attractor=[-30.0, 40.0]).fit(X, y)
 
 
@@ -147,7 +153,7 @@ def test_a_per_axis_scaler_in_front_warns(sine):
     steps = axis_time_steps(StandardScaler().fit_transform(X), y, split_at_jumps(X))
     assert np.nanmax(steps / steps[:, :1]) > 1.25
     pipeline = make_pipeline(StandardScaler(), PolynomialDSRegressor(alpha=1, beta=1))
-    with pytest.warns(UserWarning, match="same units on every axis"):
+    with pytest.warns(DemonstrationWarning, match="same units on every axis"):
         pipeline.fit(X, y)
     # one scale for every axis keeps the units consistent: no warning
     with warnings.catch_warnings():
@@ -169,3 +175,14 @@ def test_shuffled_rows_without_groups_fit_about_as_recorded(sine):
                               - motion.target[held_out]) ** 2, axis=1))
               for m in (ordered, chained)]
     assert errors[1] == pytest.approx(errors[0], rel=0.02)
+
+
+def test_the_search_warns_once_not_per_fold(sine):
+    X, y, groups, _ = sine
+    moving = np.concatenate([np.flatnonzero(groups == g)[:-10] for g in range(4)])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        PolynomialDSRegressorCV(alphas=[1], betas=[1], smoothings=[1e-4], cv=2).fit(
+            X[moving], y[moving], groups=groups[moving])
+    data_warnings = [w for w in caught if issubclass(w.category, DemonstrationWarning)]
+    assert len(data_warnings) == 1 and "do not vanish" in str(data_warnings[0].message)

@@ -9,11 +9,6 @@ from plyds_sklearn import PolynomialDSRegressor, PolynomialDSRegressorCV
 from plyds_sklearn._core._folds import demonstration_folds, demonstration_groups
 from plyds_sklearn.metrics import paper_mse
 
-# one prior setting (the single estimator's defaults), as the CV's grid was
-# before it offered no prior: the tests' grids stay small
-ONE_PRIOR = {"tube_widths": [0.05], "lead_ins": ["auto"], "trim_starts": [0.05]}
-
-
 
 @pytest.fixture(scope="module")
 def sine(lasa):
@@ -26,7 +21,7 @@ def test_scores_every_candidate_on_held_out_demonstrations(sine):
     X, y, groups = sine
     train = groups < 5
     model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1], cv=5,
-                                    fold_fits="certified", **ONE_PRIOR)
+                                    fold_fits="certified")
     model.fit(X[train], y[train], groups=groups[train])
     results = model.cv_results_
     assert len(results["params"]) == 4 and model.n_splits_ == 5
@@ -63,9 +58,8 @@ def test_unconstrained_fold_fits_score_like_certified_ones(sine):
     X, y, groups = sine
     train = groups < 5
     grid = dict(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1], cv=5)
-    fast = PolynomialDSRegressorCV(**grid,
-                                   **ONE_PRIOR).fit(X[train], y[train], groups=groups[train])
-    full = PolynomialDSRegressorCV(**grid, fold_fits="certified", **ONE_PRIOR).fit(
+    fast = PolynomialDSRegressorCV(**grid).fit(X[train], y[train], groups=groups[train])
+    full = PolynomialDSRegressorCV(**grid, fold_fits="certified").fit(
         X[train], y[train], groups=groups[train])
     assert np.all(np.isnan(fast.cv_results_["certified_fraction"]))
     assert_allclose(fast.cv_results_["mean_test_score"], full.cv_results_["mean_test_score"],
@@ -92,8 +86,7 @@ def test_auto_fold_fits_turn_certified_where_the_certificate_binds(sine, monkeyp
         return fit(*args, **kwargs)
 
     monkeypatch.setattr(_polynomial_ds_cv, "fit_certified_field", recording)
-    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-6, 1e-4], betas=[1], cv=3,
-                                    **ONE_PRIOR)
+    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-6, 1e-4], betas=[1], cv=3)
     model.fit(X[groups < 3], y[groups < 3], groups=groups[groups < 3])
     assert model.fold_fits_ == used and model.certificate_.verified
     # a candidate refitted by the first search is not refitted by the second
@@ -123,7 +116,7 @@ def test_the_next_candidate_is_refitted_when_the_best_does_not_certify(sine, mon
 
     monkeypatch.setattr(_polynomial_ds_cv, "fit_certified_field", first_uncertified)
     model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-6, 1e-4], betas=[1], cv=3,
-                                    fold_fits="unconstrained", **ONE_PRIOR)
+                                    fold_fits="unconstrained")
     with pytest.warns(UserWarning, match="could not be certified on all the data"):
         model.fit(X[groups < 3], y[groups < 3], groups=groups[groups < 3])
     ranks = model.cv_results_["rank_test_score"]
@@ -134,7 +127,7 @@ def test_the_next_candidate_is_refitted_when_the_best_does_not_certify(sine, mon
 def test_unconstrained_fold_fits_refuse_rollout_scoring(sine):
     X, y, groups = sine
     model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5], betas=[1],
-                                    scoring="rollout", fold_fits="unconstrained", **ONE_PRIOR)
+                                    scoring="rollout", fold_fits="unconstrained")
     with pytest.raises(ValueError, match="fold_fits='unconstrained'.*rolls them out"):
         model.fit(X, y, groups=groups)
 
@@ -144,10 +137,8 @@ def test_demonstrations_found_without_groups(sine):
     labels, single = demonstration_groups(X, y)
     assert not single
     assert_allclose(labels, groups)
-    with_groups = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5, 1e-4], betas=[1], cv=3,
-                                          **ONE_PRIOR)
-    without = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5, 1e-4], betas=[1], cv=3,
-                                      **ONE_PRIOR)
+    with_groups = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5, 1e-4], betas=[1], cv=3)
+    without = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5, 1e-4], betas=[1], cv=3)
     with_groups.fit(X, y, groups=groups)
     without.fit(X, y)
     assert_allclose(with_groups.cv_results_["mean_test_score"],
@@ -158,7 +149,7 @@ def test_one_demonstration_is_cut_into_blocks(sine):
     X, y, groups = sine
     one = groups == 2
     model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-5, 1e-3], betas=[1], n_blocks=4,
-                                    cv=4, **ONE_PRIOR)
+                                    cv=4)
     model.fit(X[one], y[one])
     assert model.single_demonstration_ and model.n_splits_ == 4
     assert model.certificate_.verified
@@ -175,7 +166,7 @@ def test_splitter_and_scoring_are_honoured(sine):
         return -float(np.max(np.abs(estimator.predict(X_test) - y_test)))
 
     model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5], betas=[1], cv=LeaveOneGroupOut(),
-                                    scoring=neg_max_error, **ONE_PRIOR)
+                                    scoring=neg_max_error)
     model.fit(X[groups < 3], y[groups < 3], groups=groups[groups < 3])
     assert model.n_splits_ == 3 and sorted(calls) == [250, 250, 250]
     assert model.best_score_ < 0
@@ -191,20 +182,20 @@ def test_splitter_and_scoring_are_honoured(sine):
 def test_bad_grids_are_rejected(sine, params, match):
     X, y, _ = sine
     with pytest.raises(ValueError, match=match):
-        PolynomialDSRegressorCV(**{**ONE_PRIOR, **params}).fit(X, y)
+        PolynomialDSRegressorCV(**params).fit(X, y)
 
 
 def test_groups_of_the_wrong_length_are_rejected(sine):
     X, y, groups = sine
     with pytest.raises(ValueError, match="one label per sample"):
-        PolynomialDSRegressorCV(alphas=[1], **ONE_PRIOR).fit(X, y, groups=groups[:10])
+        PolynomialDSRegressorCV(alphas=[1]).fit(X, y, groups=groups[:10])
 
 
 def test_rollout_scoring_chooses_on_held_out_rollouts(sine, lasa):
     X, y, groups = sine
     train = groups < 4
     model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5], betas=[1],
-                                    tube_widths=[0.0, 0.05], cv=4, scoring="rollout", lead_ins=["auto"], trim_starts=[0.05])
+                                    tube_widths=[0.0, 0.05], cv=4, scoring="rollout")
     model.fit(X[train], y[train], groups=groups[train])
     scores = model.cv_results_["mean_test_score"]
     assert np.all(np.isfinite(scores)) and np.all(scores < 0)
@@ -222,7 +213,7 @@ def test_start_trims_scored_on_time_aligned_rollouts(sine, lasa):
     train = groups < 4
     X, y, groups = X[train], y[train], groups[train]
     model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5], betas=[1],
-                                    trim_starts=[0.0, 0.3], cv=4, scoring="rollout_mse", tube_widths=[0.05], lead_ins=["auto"])
+                                    trim_starts=[0.0, 0.3], cv=4, scoring="rollout_mse")
     model.fit(X, y, groups=groups)
     results = model.cv_results_
     assert_allclose(results["param_trim_start"], [0.0, 0.3])

@@ -150,6 +150,15 @@ def _canonical_order(X, velocities):
     return np.lexsort(np.column_stack([X, velocities]).T[::-1])
 
 
+def _along_both(step, v_from, v_to):
+    """Whether each step goes ahead along the velocity at both its ends; a
+    sample at rest (the start or the end of a motion, possibly repeated at one
+    point by several demonstrations) links and is reached from any side."""
+    def ahead(velocity):
+        return (np.sum(step * velocity, axis=1) > 0) | ~np.any(velocity != 0, axis=1)
+    return ahead(v_from) & ahead(v_to)
+
+
 def _candidate_links(X, velocities):
     """Links ``i -> j`` to the nearest neighbours that lie ahead of ``i`` along
     both velocities; returns ``(src, dst, length, sin2)``, ``sin2`` the squared
@@ -165,11 +174,7 @@ def _candidate_links(X, velocities):
     v_src, v_dst = velocities[src], velocities[dst]
     mean_velocity = 0.5 * (v_src + v_dst)
     mean_speed = np.linalg.norm(mean_velocity, axis=1)
-    # a sample at rest (the start or the end of a motion) links to and is reached
-    # from any side
-    ahead_src = (np.sum(step * v_src, axis=1) > 0) | ~np.any(v_src != 0, axis=1)
-    ahead_dst = (np.sum(step * v_dst, axis=1) > 0) | ~np.any(v_dst != 0, axis=1)
-    keep = ahead_src & ahead_dst & (mean_speed > 0)
+    keep = _along_both(step, v_src, v_dst) & (mean_speed > 0)
     src, dst, length = src[keep], dst[keep], length[keep]
     cosine = np.sum(step[keep] * mean_velocity[keep], axis=1) / (length * mean_speed[keep])
     return src, dst, length, np.clip(1.0 - cosine**2, 0.0, 1.0)
@@ -277,12 +282,7 @@ def _join_chains(chains, X, velocities, typical):
     b_idx = np.array([h for n in near for h in n], dtype=int)
     step = X[heads[b_idx]] - X[tails[a_idx]]
     gaps = np.linalg.norm(step, axis=1)
-    # a head at rest (a motion's final sample, repeated at one point by several
-    # demonstrations) can be reached from any side
-    head_at_rest = ~np.any(velocities[heads[b_idx]] != 0, axis=1)
-    tail_at_rest = ~np.any(velocities[tails[a_idx]] != 0, axis=1)
-    ahead = (((np.sum(step * velocities[tails[a_idx]], axis=1) > 0) | tail_at_rest)
-             & ((np.sum(step * velocities[heads[b_idx]], axis=1) > 0) | head_at_rest)
+    ahead = (_along_both(step, velocities[tails[a_idx]], velocities[heads[b_idx]])
              & (gaps > 0) & (a_idx != b_idx))
     a_idx, b_idx, gaps = a_idx[ahead], b_idx[ahead], gaps[ahead]
     pairs = np.column_stack([a_idx, b_idx])[np.lexsort((b_idx, a_idx, gaps))]
