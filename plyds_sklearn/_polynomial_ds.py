@@ -11,7 +11,7 @@ from sklearn.exceptions import ConvergenceWarning
 from ._base import DynamicalSystemMixin
 from ._core._certified_fit import fit_certified_field
 from ._core._conic import check_solver
-from ._core._demonstrations import count_demonstrations
+from ._core._demonstrations import covered_demonstrations
 from ._core._lyapunov import lyapunov_gradients, lyapunov_values
 from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
 from ._core._smoothness import default_smoothing
@@ -136,7 +136,9 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         field (normalised coordinates and velocities, as the loss), exactly
         (see Notes). It keeps the field from bending freely between and
         beyond the demonstrations. ``"auto"`` is ``3e-5`` divided by the
-        number of demonstrations found in ``X`` (at most 30; see
+        demonstrations' worth of ground the data cover: one per
+        demonstration along its own route, ground that several share
+        counted once (at most 30; see
         :func:`~plyds_sklearn._core._smoothness.default_smoothing`);
         :class:`PolynomialDSRegressorCV` chooses it by cross-validation.
     tube_width : float, default=0.05
@@ -421,7 +423,9 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         demos = self._normalise(X, y, sample_weight, groups)
         alpha, beta = default_degrees(self.n_features_in_, self.alpha, self.beta)
         self._check_margin(beta)
-        smoothing = (default_smoothing(count_demonstrations(demos[3]))
+        # the covered ground in the user's geometry (demos[0] is per axis)
+        smoothing = (default_smoothing(covered_demonstrations(demos[0] * self._axis_ratio(),
+                                                              demos[3]))
                      if self.smoothing == "auto" else self.smoothing)
         Z, Zdot, weights = self._training_data(*demos)
         result = fit_certified_field(

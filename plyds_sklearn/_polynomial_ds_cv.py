@@ -19,15 +19,22 @@ from ._core._certified_fit import (
 )
 from ._core._loss_factor import sample_factor
 from ._core._conic import check_solver
-from ._core._folds import demonstration_folds, demonstration_groups
+from ._core._demonstrations import recover_demonstrations
+from ._core._folds import (
+    PRIOR_MARGIN,
+    demonstration_folds,
+    demonstration_groups,
+    rank_prior_settings,
+)
 from ._core._polynomial import evaluate_monomials, monomial_exponents
+from ._core._rollout import default_max_speed, held_out_rollout_errors
 from ._base import check_velocity_shape
 from ._polynomial_ds import PolynomialDSRegressor
 from ._core._smoothness import curvature_factor, smoothing_box
 from ._core._sos import default_degrees
 from ._core._tube import default_lead_in
 from .exceptions import CertificateError, DemonstrationWarning
-from .metrics import make_rollout_scorer, paper_mse_scorer
+from .metrics import make_rollout_scorer, paper_mse_scorer, sample_interval
 from .utils._sklearn import Interval, StrOptions, _fit_context, validate_data
 
 __all__ = ["PolynomialDSRegressorCV"]
@@ -40,6 +47,8 @@ PRIOR_KEYS = ("tube_width", "lead_in", "trim_start")
 # fitted certified (on the tuning data the certificate raised the objective by
 # 0.3-8% on 14 motions and by 13-170% on the other four: tune_cv_folds.md)
 BINDING_COST = 0.1
+# the normalisation a fold's candidates share (set by _normalise)
+_NORMALISATION = ("n_features_in_", "attractor_", "scale_", "max_demo_speed_", "axis_scale_")
 
 
 def _candidates(alphas, betas, tube_widths, lead_ins, trim_starts, smoothings):
@@ -115,18 +124,25 @@ def _fold_scores(base, candidates, X, y, sample_weight, labels, train, test, sco
     on the held-out ones (NaN where a certified fit could not be certified;
     the certified flags are NaN for unconstrained fits). ``labels``: the
     demonstrations (None for blocks of a single one, whose training blocks are
-    found in the data)."""
+    found in the data). Returns the scores, fit times, certified flags and
+    the fitted candidates (None where the fit failed)."""
     sw = None if sample_weight is None else sample_weight[train]
     fold_groups = None if labels is None else labels[train]
     X_train, y_train, X_test, y_test = X[train], y[train], X[test], y[test]
-    scores, times, verified = [], [], []
+    # the demonstrations and the normalisation depend on no candidate
+    start = perf_counter()
+    normalised = clone(base)
+    with warnings.catch_warnings():  # the refit on all the data warns once
+        warnings.simplefilter("ignore", DemonstrationWarning)
+        demos = normalised._normalise(X_train, y_train, sw, fold_groups)
+    shared_time = (perf_counter() - start) / len(candidates)
+    scores, times, verified, models = [], [], [], []
     shared = {}
     for params in candidates:
         model = clone(base).set_params(**params)
+        for name in _NORMALISATION:
+            setattr(model, name, getattr(normalised, name))
         start = perf_counter()
-        with warnings.catch_warnings():  # the refit on all the data warns once
-            warnings.simplefilter("ignore", DemonstrationWarning)
-            demos = model._normalise(X_train, y_train, sw, fold_groups)
         key = tuple(params[k] for k in PRIOR_KEYS)
         if key not in shared:
             same = [c for c in candidates if tuple(c[k] for k in PRIOR_KEYS) == key]
@@ -135,11 +151,25 @@ def _fold_scores(base, candidates, X, y, sample_weight, labels, train, test, sco
             flag = _fit_candidate(model, params, shared[key], demos, certified)
             score = float(scorer(model, X_test, y_test))
         except CertificateError:
-            flag, score = False, np.nan
-        times.append(perf_counter() - start)
+            flag, score, model = False, np.nan, None
+        times.append(perf_counter() - start + shared_time)
         scores.append(score)
         verified.append(np.nan if flag is None else float(flag))
-    return np.array(scores), np.array(times), np.array(verified)
+        models.append(model)
+    return np.array(scores), np.array(times), np.array(verified), models
+
+
+def _fold_rollout_errors(models, X, y, labels, *, horizon):
+    """:func:`~._core._rollout.held_out_rollout_errors` of candidates fitted on
+    one fold (one normalisation, one field basis) on its held-out rows
+    ``X``, ``y`` of demonstrations ``labels``; shape (n_models, n_demos)."""
+    demos, _ = recover_demonstrations(X, y, labels)
+    first = models[0]
+    return held_out_rollout_errors(
+        np.stack([model.coef_ for model in models]), first.field_exponents_,
+        [X[demo] for demo in demos], [sample_interval(X[demo], y[demo]) for demo in demos],
+        offset=first.attractor_, unit=first.axis_scale_,
+        max_speed=default_max_speed(first.max_demo_speed_), horizon=horizon)
 
 
 class PolynomialDSRegressorCV(PolynomialDSRegressor):
@@ -166,27 +196,29 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     betas : array-like of int or "auto", default="auto"
         Half-degrees of the Lyapunov function to try; ``"auto"`` is the
         automatic one for the data's dimension (2 in 2-D, 1 in 3-D).
-    tube_widths : array-like of float, default=(0.05,)
+    tube_widths : array-like of float, default=(0.0, 0.05)
         Widths of the tube prior (corrective samples) to try, each in
-        ``[0, 0.5)``; ``0`` is no tube. With a rollout ``scoring``, a grid
-        such as ``(0.03, 0.08)`` adapts it to the motion.
+        ``[0, 0.5)``; ``0`` is no tube.
     trim_starts : array-like of float, default=(0.05,)
         Start trims to try (``trim_start`` of :class:`PolynomialDSRegressor`,
-        each in ``[0, 1)``; ``0`` keeps every sample); with
-        ``scoring="rollout_mse"``, a grid such as ``(0.02, 0.05, 0.1)``
-        adapts to how long the demonstrations linger at their starts.
-    lead_ins : array-like of float or "auto", default=("auto",)
+        each in ``[0, 1)``; ``0`` keeps every sample). The trim leaves out
+        only the acceleration of a demonstration that starts at rest, so
+        where none does (trajectories from scattered starts) ``0.05`` keeps
+        every sample already; with ``scoring="rollout_mse"``, a grid such
+        as ``(0.02, 0.05, 0.1)`` adapts it to how long the demonstrations
+        linger at their starts (the default comparison of prior settings
+        by relative DTW does not see timing, which is what the trim is for).
+    lead_ins : array-like of float or "auto", default=(0.0, "auto")
         Lead-in lengths to try (``lead_in`` of :class:`PolynomialDSRegressor`,
-        each in ``[0, 0.5]`` or ``"auto"``); ``0`` is no lead-in. With
-        ``tube_widths=(0, 0.05), lead_ins=(0, "auto"), trim_starts=(0,
-        0.05)`` the search can choose no prior at all, which is right where
-        the demonstrations are trajectories of a field from scattered starts
-        (known systems: field error 1.16 times the best prior-free fit's,
-        against 2.9 for the defaults). It is not the default: the velocity
-        score does not see what the tube and the lead-in are for, and on LASA
-        it switched them off at the rollouts' expense (paper protocol,
-        rollout relative DTW 1.40 of LPV-DS's against 0.71; see the user
-        guide).
+        each in ``[0, 0.5]`` or ``"auto"``); ``0`` is no lead-in.
+
+        With the default grid the search can choose no prior at all (tube
+        width and lead-in 0), which is right where the demonstrations are
+        trajectories of a field from scattered starts: there the tube and
+        the lead-in only bias the field. A velocity score cannot tell: it
+        sees the field *on* the held-out demonstrations, and the priors act
+        *beside and behind* them. So the prior settings (tube width,
+        lead-in, start trim) are compared by held-out rollouts (see Notes).
     cv : int, cross-validation generator or iterable, default=3
         An int is the number of folds of a ``GroupKFold`` over the
         demonstrations (at most one per demonstration); a splitter is called
@@ -234,8 +266,22 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         resolved from ``"auto"``).
     best_index_ : int
         Index in ``cv_results_["params"]`` of the chosen combination: the
-        best-scored one, or with unconstrained fold fits the best-scored one
-        whose refit certified (a warning says when that was not the first).
+        first of ``selection_order_``, or with unconstrained fold fits the
+        first of it whose refit certified (a warning says when that was not
+        the first).
+    selection_order_ : ndarray of int
+        The candidates (indices in ``cv_results_["params"]``) in the order
+        they are preferred: by score, or, where prior settings are compared
+        by rollouts (see Notes), the settings by their rollout error and
+        each setting's candidates by score. Failed candidates are left out.
+    prior_scores_ : list of dict
+        Where prior settings were compared (else empty): each setting (``tube_width``,
+        ``lead_in``, ``trim_start``) with its best-scored candidate's
+        ``alpha``, ``beta``, ``smoothing``, ``rollout_error`` (mean
+        relative DTW of the held-out rollouts) and ``split_rollout_errors``
+        (each fold's), in the order preferred: the chosen one first. Kept when a
+        certified second search (``fold_fits="auto"``) replaces
+        ``cv_results_`` with the chosen setting's candidates.
     best_score_ : float
         Mean held-out score of the chosen combination.
     fold_fits_ : {"certified", "unconstrained"}
@@ -250,9 +296,11 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         ``param_alpha``, ``param_beta``, ``param_tube_width``,
         ``param_lead_in``, ``param_trim_start``, ``param_smoothing``,
         ``split{k}_test_score``, ``mean_test_score``, ``std_test_score``,
-        ``rank_test_score``, ``mean_fit_time`` and ``certified_fraction``
-        (folds whose fit verified; NaN for unconstrained fold fits). A fit
-        that could not be certified scores NaN and ranks last.
+        ``rank_test_score``, ``mean_fit_time``, ``certified_fraction``
+        (folds whose fit verified; NaN for unconstrained fold fits),
+        ``split{k}_rollout_error`` and ``mean_rollout_error`` (the held-out
+        rollouts' relative DTW of the candidates rolled out, NaN for the
+        others). A fit that could not be certified scores NaN and ranks last.
     n_splits_ : int
         Number of folds.
     single_demonstration_ : bool
@@ -272,6 +320,38 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     demonstration is cut into ``n_blocks`` contiguous segments of equal
     length and each fold holds one out, so the score measures how well a
     field bridges a stretch of the motion it has not seen.
+
+    **Prior settings.** With a velocity scoring (the default), more than
+    one prior setting in the grid and several demonstrations, each
+    setting's best-scored candidate (mean over the folds) is rolled out from
+    the starts of each fold's held-out demonstrations, for twice their
+    duration, on a clock of about 200 steps per duration
+    (:func:`~plyds_sklearn._core._rollout.held_out_rollout_errors`). The
+    default priors of :class:`PolynomialDSRegressor` are kept unless another
+    setting's rollouts beat theirs by more than 25% and by more than one
+    standard error of the fold-by-fold difference (the one-standard-error
+    rule, :func:`~plyds_sklearn._core._folds.rank_prior_settings`); within the
+    chosen setting the best-scored candidate is refitted. Velocities choose
+    the degrees and the smoothing, rollouts the priors: on LASA the tube and
+    the lead-in are what make rollouts from new starts follow the motion,
+    while the held-out velocities favour leaving them out (scored by
+    velocities alone, a grid that could switch them off gave rollouts of
+    relative DTW 1.40 of LPV-DS's against 0.71), and a difference within
+    the folds' noise keeps them (without the rule the paper protocol's
+    rollouts were 8% worse: on a split of CShape no tube scored 0.0125
+    against 0.0133 in the folds, and its held-out rollouts 0.056 against
+    0.013). The margin was chosen on the LASA tuning motions and on
+    trajectories of known fields from other seeds than the benchmark's
+    (``benchmarks/results/tune_prior_margin.md``). With a single
+    demonstration only the default priors' candidates are searched (when
+    the grid has them): the held-out segments start on the demonstration
+    itself, and their rollouts cannot see what the priors do beside and
+    behind it (on the tuning motions, letting them choose made the
+    rollouts worse at every margin, relative DTW 0.68 of LPV-DS's to
+    0.78-0.87). With ``scoring="rollout"`` or ``"rollout_mse"`` every
+    candidate is ranked by its rollouts already. When ``fold_fits="auto"``
+    turns to certified fold fits, the second search keeps the prior setting
+    the first one chose and refits only its candidates.
 
     What the candidates of a fold share is computed once per fold and prior
     setting (tube width, lead-in, start trim): the training data with its
@@ -304,8 +384,10 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     >>> model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1])
     >>> model.fit(X, y, groups=groups).certificate_.verified
     True
-    >>> model.alpha_ in (2, 3), len(model.cv_results_["params"])
-    (True, 4)
+    >>> model.alpha_ in (2, 3), len(model.cv_results_["params"])  # x 4 prior settings
+    (True, 16)
+    >>> model.tube_width_, [row["tube_width"] for row in model.prior_scores_][0]
+    (0.05, 0.05)
     """
 
     _parameter_constraints = {
@@ -329,9 +411,9 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         alphas="auto",
         smoothings=(1e-6, 1e-5, 1e-4),
         betas="auto",
-        tube_widths=(0.05,),
+        tube_widths=(0.0, 0.05),
         trim_starts=(0.05,),
-        lead_ins=("auto",),
+        lead_ins=(0.0, "auto"),
         *,
         cv=3,
         scoring=None,
@@ -466,31 +548,66 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         labels, self.single_demonstration_ = demonstration_groups(
             X, y, groups, n_blocks=self.n_blocks
         )
+        if self.single_demonstration_ and self._velocity_scored_settings(candidates):
+            # segments of one demonstration start on it: their rollouts cannot
+            # tell what the priors do beside and behind it, so the default
+            # priors stay (benchmarks/results/tune_prior_margin.md)
+            default = [c for c in candidates
+                       if tuple(c[k] for k in PRIOR_KEYS) == self._default_priors()]
+            candidates = default or candidates
         folds = demonstration_folds(X, y, labels, self.cv)
         scorer = self._scorer()
         certified = self._certified_folds()
         self.n_splits_ = len(folds)
         demo_labels = None if self.single_demonstration_ else labels
         demos = self._normalise(X, y, sample_weight, demo_labels)
-        search = (candidates, X, y, sample_weight, demo_labels, folds, scorer)
-        refits = {}  # candidate index -> its fit on all the data
-        self._search(*search, certified=certified)
-        params, result, cost = self._refit(candidates, demos, certified, refits)
+        data = (X, y, sample_weight, labels, demo_labels, folds, scorer)
+        refits = {}  # candidate (its parameters) -> its fit on all the data
+        self.prior_scores_ = []
+        self._search(candidates, *data, certified=certified)
+        params, result, cost = self._refit(demos, certified, refits)
         if not certified and self.fold_fits == "auto" and cost > BINDING_COST:
             # the certificate binds on these data: unconstrained fields may rank
-            # the candidates in an order the certified fit cannot follow
+            # the candidates in an order the certified fit cannot follow; the
+            # prior setting stays the one the rollouts chose
             certified = True
-            self._search(*search, certified=certified)
-            params, result, cost = self._refit(candidates, demos, certified, refits)
+            same = [c for c in candidates
+                    if all(c[k] == params[k] for k in PRIOR_KEYS)]
+            self._search(same, *data, certified=certified, compare_priors=False)
+            params, result, cost = self._refit(demos, certified, refits)
         self.fold_fits_ = "certified" if certified else "unconstrained"
         self.constraint_cost_ = cost
         return self._store_fit(result, params["smoothing"], demos)
 
-    def _search(self, candidates, X, y, sample_weight, labels, folds, scorer, *, certified):
-        """Score every candidate on every fold; set ``cv_results_``."""
+    def _default_priors(self):
+        """The prior setting of :class:`PolynomialDSRegressor`'s defaults (the
+        reference of :func:`~._core._folds.rank_prior_settings`), lead-in resolved."""
+        defaults = PolynomialDSRegressor().get_params()
+        lead_in = defaults["lead_in"]
+        if isinstance(lead_in, str):
+            lead_in = default_lead_in(self.n_features_in_)
+        return (float(defaults["tube_width"]), float(lead_in), float(defaults["trim_start"]))
+
+    def _velocity_scored_settings(self, candidates):
+        """Whether the grid has several prior settings and a velocity scoring
+        (a rollout scoring ranks every candidate by its rollouts already)."""
+        rollout = isinstance(self.scoring, str) and self.scoring in ("rollout", "rollout_mse")
+        settings = {tuple(c[k] for k in PRIOR_KEYS) for c in candidates}
+        return not rollout and len(settings) > 1
+
+    def _compares_priors(self, candidates):
+        """Whether the prior settings are compared by held-out rollouts:
+        several of them, a velocity scoring, several demonstrations."""
+        return self._velocity_scored_settings(candidates) and not self.single_demonstration_
+
+    def _search(self, candidates, X, y, sample_weight, labels, demo_labels, folds, scorer,
+                *, certified, compare_priors=True):
+        """Score every candidate on every fold; set ``cv_results_`` and
+        ``selection_order_`` (the candidates in the order they are preferred:
+        see Notes)."""
         base = self._base_estimator()
         results = Parallel(n_jobs=self.n_jobs)(
-            delayed(_fold_scores)(base, candidates, X, y, sample_weight, labels, train,
+            delayed(_fold_scores)(base, candidates, X, y, sample_weight, demo_labels, train,
                                   test, scorer, certified)
             for train, test in folds
         )
@@ -498,42 +615,83 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.cv_results_ = _cv_results(candidates, scores,
                                        np.column_stack([r[1] for r in results]),
                                        np.column_stack([r[2] for r in results]))
-        if not np.any(np.isfinite(self.cv_results_["mean_test_score"])):
+        mean = self.cv_results_["mean_test_score"]
+        if not np.any(np.isfinite(mean)):
             raise CertificateError(
                 "no combination of alphas, betas and smoothings gave certified fits "
                 "on every fold; try smaller alphas or beta=1."
             )
+        by_score = [int(k) for k in np.argsort(self.cv_results_["rank_test_score"])
+                    if np.isfinite(mean[k])]
+        rollout_errors = np.full(scores.shape, np.nan)
+        if compare_priors and self._compares_priors(candidates):
+            # each prior setting's best-scored candidate, rolled out from the
+            # held-out demonstrations' starts
+            horizon = 1.0 if self.single_demonstration_ else 2.0
+            winners = {}
+            for index in by_score:
+                winners.setdefault(tuple(candidates[index][k] for k in PRIOR_KEYS), index)
+            for split, ((_, test), result) in enumerate(zip(folds, results)):
+                # the winners of one fold share its normalisation; one batch per
+                # field basis (the degree)
+                by_basis = {}
+                for index in winners.values():
+                    basis = result[3][index].field_exponents_.tobytes()
+                    by_basis.setdefault(basis, []).append(index)
+                for indices in by_basis.values():
+                    errors = _fold_rollout_errors(
+                        [result[3][k] for k in indices], X[test], y[test], labels[test],
+                        horizon=horizon)
+                    rollout_errors[indices, split] = errors.mean(axis=1)
+            fold_errors = {key: rollout_errors[index] for key, index in winners.items()}
+            ranked = rank_prior_settings(fold_errors, reference=self._default_priors(),
+                                         margin=PRIOR_MARGIN)
+            self.prior_scores_ = [
+                {**dict(zip(PRIOR_KEYS, key)), "smoothing": candidates[winners[key]]["smoothing"],
+                 "alpha": candidates[winners[key]]["alpha"],
+                 "beta": candidates[winners[key]]["beta"],
+                 "rollout_error": float(np.mean(fold_errors[key])),
+                 "split_rollout_errors": fold_errors[key].copy()}
+                for key in ranked]
+            # settings in that order, then candidates by their score
+            position = {key: rank for rank, key in enumerate(ranked)}
+            by_score = sorted(by_score, key=lambda k: position[
+                tuple(candidates[k][key] for key in PRIOR_KEYS)])
+        self.cv_results_.update(
+            {f"split{k}_rollout_error": rollout_errors[:, k] for k in range(len(folds))})
+        self.cv_results_["mean_rollout_error"] = rollout_errors.mean(axis=1)
+        self.selection_order_ = np.array(by_score, dtype=int)
 
-    def _refit(self, candidates, demos, certified, refits):
-        """Fit the best-ranked candidate on all the data (with unconstrained
-        folds, the next ones until one certifies; ``refits`` keeps the fits
-        made, by candidate index, for a second search to reuse); set
-        ``best_index_``, ``best_score_``, ``tube_width_``, ``trim_start_``.
-        Returns its parameters, the :class:`CertifiedField` and its
-        :func:`constraint_cost`."""
-        mean = self.cv_results_["mean_test_score"]
-        ranked = [int(k) for k in np.argsort(self.cv_results_["rank_test_score"])
-                  if np.isfinite(mean[k])]
-        for attempt, index in enumerate(ranked[:1] if certified else ranked):
+    def _refit(self, demos, certified, refits):
+        """Fit the first candidate of ``selection_order_`` on all the data
+        (with unconstrained folds, the next ones until one certifies;
+        ``refits`` keeps the fits made, by candidate parameters, for a second
+        search to reuse); set ``best_index_``, ``best_score_``,
+        ``tube_width_``, ``lead_in_``, ``trim_start_``. Returns its parameters,
+        the :class:`CertifiedField` and its :func:`constraint_cost`."""
+        candidates = self.cv_results_["params"]
+        order = self.selection_order_.tolist()
+        for attempt, index in enumerate(order[:1] if certified else order):
             params = candidates[index]
-            if index not in refits:
+            key = tuple(sorted(params.items()))
+            if key not in refits:
                 Z, Zdot, weights = self._training_data(
-                    *demos, **{key: params[key] for key in PRIOR_KEYS})
-                refits[index] = fit_certified_field(
+                    *demos, **{name: params[name] for name in PRIOR_KEYS})
+                refits[key] = fit_certified_field(
                     Z, Zdot, sample_weight=weights,
                     **self._core_options(params["alpha"], params["beta"],
                                          params["smoothing"]),
                 )
-            result = refits[index]
+            result = refits[key]
             if result.certificate.verified:
                 break
         if attempt > 0 and result.certificate.verified:
             warnings.warn(
-                f"the best-scored {attempt} candidate(s) could not be certified on all "
-                f"the data; refitted the next best, {params}.", UserWarning, stacklevel=3,
+                f"the first {attempt} candidate(s) could not be certified on all "
+                f"the data; refitted the next, {params}.", UserWarning, stacklevel=3,
             )
         self.best_index_ = index
-        self.best_score_ = float(mean[index])
+        self.best_score_ = float(self.cv_results_["mean_test_score"][index])
         self.tube_width_ = params["tube_width"]
         self.lead_in_ = params["lead_in"]
         self.trim_start_ = params["trim_start"]

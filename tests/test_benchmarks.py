@@ -1,6 +1,7 @@
 """The benchmark command's quick mode runs end to end (the full runs are not CI)."""
 
 import csv
+import re
 import sys
 from pathlib import Path
 
@@ -174,6 +175,10 @@ def test_quick_speed_benchmark_prints_every_figure(lasa_benchmark, capsys):
     assert rows and all(r["verified"] and r["ratio"] > 0 for r in rows)
     assert all(r["solve"] > 0 and r["factor"] > 0 for r in rows)  # the profile saw the stages
     out = capsys.readouterr().out
-    for fold_fits in ("auto", "certified"):  # the search both ways against LPV-DS
-        assert f"PolynomialDSRegressorCV(fold_fits={fold_fits!r})" in out
+    # the search (default grid, one prior setting, certified folds) against LPV-DS,
+    # and what comparing the prior settings costs
+    for search in ("PolynomialDSRegressorCV() on", "one prior setting on",
+                   "PolynomialDSRegressorCV(fold_fits='certified') on"):
+        assert search in out
+    assert re.search(r"by rollouts costs -?\d+\.\d+ LPV-DS fits", out)
     assert "rollout 1000 starts x 100 steps" in out

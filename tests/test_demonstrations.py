@@ -168,8 +168,9 @@ def test_shuffled_rows_without_groups_fit_about_as_recorded(sine):
     shuffled = np.random.default_rng(5).permutation(len(X))
     chained = PolynomialDSRegressor(alpha=2, beta=1).fit(X[shuffled], y[shuffled])
     assert chained.certificate_.verified
-    # the chains' short fragments are not counted as demonstrations
-    assert chained.smoothing_ == ordered.smoothing_
+    # the chains cover the ground the demonstrations cover (the curvature
+    # prior's weight follows it): a short fragment adds no ground of its own
+    assert chained.smoothing_ == pytest.approx(ordered.smoothing_, rel=0.05)
     held_out = motion.groups >= 4
     errors = [np.mean(np.sum((m.predict(motion.data[held_out])
                               - motion.target[held_out]) ** 2, axis=1))

@@ -248,3 +248,15 @@ def test_relative_dtw_is_the_dtw_per_matched_point_and_path_length(spiral_demos)
         value = relative_dtw_distance(path, demo, max_points=50)
         assert value == pytest.approx(relative, rel=1e-12)
         assert value == pytest.approx(dtw / 50 / path_length(demo), rel=1e-12)
+
+
+def test_dtw_distance_equals_the_reference_implementation():
+    # the vectorised scan computes the same recurrence as similaritymeasures'
+    # cell-by-cell loop; sums of up to 400 distances agree to rounding
+    similaritymeasures = pytest.importorskip("similaritymeasures")
+    rng = np.random.default_rng(0)
+    for n, m in [(1, 1), (1, 7), (9, 1), (57, 200), (200, 143)]:
+        path = np.cumsum(rng.normal(size=(n, 2)), axis=0)
+        reference = np.cumsum(rng.normal(size=(m, 2)), axis=0)
+        expected = similaritymeasures.dtw(path, reference)[0]
+        assert dtw_distance(path, reference) == pytest.approx(expected, rel=1e-12, abs=1e-12)

@@ -10,6 +10,11 @@ from plyds_sklearn._core._folds import demonstration_folds, demonstration_groups
 from plyds_sklearn.metrics import paper_mse
 
 
+# one prior setting: the search over degrees and smoothing alone (the default
+# grid also compares tube widths and lead-ins, by rollouts: tested below)
+ONE_PRIOR = dict(tube_widths=[0.05], lead_ins=["auto"])
+
+
 @pytest.fixture(scope="module")
 def sine(lasa):
     motion = lasa("Sine")
@@ -21,7 +26,7 @@ def test_scores_every_candidate_on_held_out_demonstrations(sine):
     X, y, groups = sine
     train = groups < 5
     model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1], cv=5,
-                                    fold_fits="certified")
+                                    fold_fits="certified", **ONE_PRIOR)
     model.fit(X[train], y[train], groups=groups[train])
     results = model.cv_results_
     assert len(results["params"]) == 4 and model.n_splits_ == 5
@@ -57,7 +62,7 @@ def test_unconstrained_fold_fits_score_like_certified_ones(sine):
     # without the decrease condition; the refit alone is certified
     X, y, groups = sine
     train = groups < 5
-    grid = dict(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1], cv=5)
+    grid = dict(alphas=[2, 3], smoothings=[1e-6, 1e-4], betas=[1], cv=5, **ONE_PRIOR)
     fast = PolynomialDSRegressorCV(**grid).fit(X[train], y[train], groups=groups[train])
     full = PolynomialDSRegressorCV(**grid, fold_fits="certified").fit(
         X[train], y[train], groups=groups[train])
@@ -86,7 +91,8 @@ def test_auto_fold_fits_turn_certified_where_the_certificate_binds(sine, monkeyp
         return fit(*args, **kwargs)
 
     monkeypatch.setattr(_polynomial_ds_cv, "fit_certified_field", recording)
-    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-6, 1e-4], betas=[1], cv=3)
+    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-6, 1e-4], betas=[1], cv=3,
+                                    **ONE_PRIOR)
     model.fit(X[groups < 3], y[groups < 3], groups=groups[groups < 3])
     assert model.fold_fits_ == used and model.certificate_.verified
     # a candidate refitted by the first search is not refitted by the second
@@ -116,7 +122,7 @@ def test_the_next_candidate_is_refitted_when_the_best_does_not_certify(sine, mon
 
     monkeypatch.setattr(_polynomial_ds_cv, "fit_certified_field", first_uncertified)
     model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-6, 1e-4], betas=[1], cv=3,
-                                    fold_fits="unconstrained")
+                                    fold_fits="unconstrained", **ONE_PRIOR)
     with pytest.warns(UserWarning, match="could not be certified on all the data"):
         model.fit(X[groups < 3], y[groups < 3], groups=groups[groups < 3])
     ranks = model.cv_results_["rank_test_score"]
@@ -137,24 +143,39 @@ def test_demonstrations_found_without_groups(sine):
     labels, single = demonstration_groups(X, y)
     assert not single
     assert_allclose(labels, groups)
-    with_groups = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5, 1e-4], betas=[1], cv=3)
-    without = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5, 1e-4], betas=[1], cv=3)
+    grid = dict(alphas=[2], smoothings=[1e-5, 1e-4], betas=[1], cv=3)
+    with_groups, without = PolynomialDSRegressorCV(**grid), PolynomialDSRegressorCV(**grid)
     with_groups.fit(X, y, groups=groups)
     without.fit(X, y)
     assert_allclose(with_groups.cv_results_["mean_test_score"],
                     without.cv_results_["mean_test_score"])
+    assert_allclose(with_groups.cv_results_["mean_rollout_error"],
+                    without.cv_results_["mean_rollout_error"], equal_nan=True)
 
 
 def test_one_demonstration_is_cut_into_blocks(sine):
     X, y, groups = sine
     one = groups == 2
     model = PolynomialDSRegressorCV(alphas=[2, 3], smoothings=[1e-5, 1e-3], betas=[1], n_blocks=4,
-                                    cv=4)
+                                    cv=4, **ONE_PRIOR)
     model.fit(X[one], y[one])
     assert model.single_demonstration_ and model.n_splits_ == 4
     assert model.certificate_.verified
     labels, single = demonstration_groups(X[one], y[one], n_blocks=4)
     assert single and np.all(np.diff(labels) >= 0) and np.bincount(labels).min() >= 62
+
+
+def test_one_demonstration_keeps_the_default_priors(sine):
+    # the held-out segments start on the demonstration: their rollouts cannot
+    # judge the priors, so only the default priors' candidates are searched
+    X, y, groups = sine
+    one = groups == 2
+    model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5, 1e-4], betas=[1], n_blocks=4,
+                                    cv=4).fit(X[one], y[one])
+    assert model.single_demonstration_ and model.prior_scores_ == []
+    assert_allclose(model.cv_results_["param_tube_width"], 0.05)
+    assert len(model.cv_results_["params"]) == 2 and model.lead_in_ > 0
+    assert model.certificate_.verified
 
 
 def test_splitter_and_scoring_are_honoured(sine):
@@ -166,7 +187,7 @@ def test_splitter_and_scoring_are_honoured(sine):
         return -float(np.max(np.abs(estimator.predict(X_test) - y_test)))
 
     model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5], betas=[1], cv=LeaveOneGroupOut(),
-                                    scoring=neg_max_error)
+                                    scoring=neg_max_error, **ONE_PRIOR)
     model.fit(X[groups < 3], y[groups < 3], groups=groups[groups < 3])
     assert model.n_splits_ == 3 and sorted(calls) == [250, 250, 250]
     assert model.best_score_ < 0
@@ -195,10 +216,14 @@ def test_rollout_scoring_chooses_on_held_out_rollouts(sine, lasa):
     X, y, groups = sine
     train = groups < 4
     model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5], betas=[1],
-                                    tube_widths=[0.0, 0.05], cv=4, scoring="rollout")
+                                    tube_widths=[0.0, 0.05], lead_ins=["auto"], cv=4,
+                                    scoring="rollout")
     model.fit(X[train], y[train], groups=groups[train])
     scores = model.cv_results_["mean_test_score"]
     assert np.all(np.isfinite(scores)) and np.all(scores < 0)
+    # every candidate is ranked by its rollouts: no separate comparison of priors
+    assert model.prior_scores_ == []
+    assert model.best_index_ == int(np.argmin(model.cv_results_["rank_test_score"]))
     # the score is minus the mean relative DTW of the held-out rollouts
     assert np.all(scores > -0.2)
     assert model.tube_width_ in (0.0, 0.05)
@@ -213,7 +238,8 @@ def test_start_trims_scored_on_time_aligned_rollouts(sine, lasa):
     train = groups < 4
     X, y, groups = X[train], y[train], groups[train]
     model = PolynomialDSRegressorCV(alphas=[2], smoothings=[1e-5], betas=[1],
-                                    trim_starts=[0.0, 0.3], cv=4, scoring="rollout_mse")
+                                    trim_starts=[0.0, 0.3], cv=4, scoring="rollout_mse",
+                                    **ONE_PRIOR)
     model.fit(X, y, groups=groups)
     results = model.cv_results_
     assert_allclose(results["param_trim_start"], [0.0, 0.3])
@@ -236,3 +262,82 @@ def test_start_trims_scored_on_time_aligned_rollouts(sine, lasa):
     refit.fit(X, y)
     speed = np.sqrt(np.mean(np.sum(y**2, axis=1)))
     assert_allclose(model.predict(X[::25]), refit.predict(X[::25]), atol=1e-4 * speed)
+
+
+def _saturated_spiral(n_trajectories, seed):
+    # trajectories of a known globally stable field (not polynomial) from starts
+    # on the border of a box: they cover the box from every side
+    from scipy.integrate import solve_ivp
+
+    A = np.array([[-0.6, -1.5], [1.5, -1.2]])
+
+    def field(Z):
+        return 50.0 * np.tanh(2.0 * Z / 50.0) @ A.T / 2.0
+
+    starts = np.random.default_rng(seed).uniform(-1.0, 1.0, size=(n_trajectories, 2))
+    starts = 50.0 * starts / np.abs(starts).max(axis=1, keepdims=True)
+    t = np.linspace(0.0, 12.0, 200)
+    paths = [solve_ivp(lambda _, z: field(z[None])[0], (0.0, 12.0), z0, t_eval=t,
+                       rtol=1e-9, atol=1e-9).y.T for z0 in starts]
+    X = np.vstack(paths)
+    return X, field(X), np.repeat(np.arange(n_trajectories), len(t)), field
+
+
+def test_prior_settings_are_chosen_by_held_out_rollouts(sine):
+    # trajectories of a known field from scattered starts: the tube and the
+    # lead-in only bias the field, and the held-out rollouts say so
+    X, y, groups, field = _saturated_spiral(4, seed=1)
+    grid = dict(alphas=[3], betas=[1], smoothings=[1e-5])
+    model = PolynomialDSRegressorCV(**grid).fit(X, y, groups=groups)
+    settings = model.prior_scores_
+    assert len(settings) == 4  # tube widths (0, 0.05) x lead-ins (0, "auto")
+    errors = [row["rollout_error"] for row in settings]
+    # the chosen setting first (it beat the default priors by more than the
+    # folds' noise), then the others by their mean error
+    assert errors[1:] == sorted(errors[1:]) and np.all(np.isfinite(errors))
+    assert (model.tube_width_, model.lead_in_) == (settings[0]["tube_width"],
+                                                   settings[0]["lead_in"]) == (0.0, 0.0)
+    assert model.certificate_.verified
+    # ... and the field it recovers on the data's box is closer to the truth
+    points = np.random.default_rng(0).uniform(X.min(axis=0), X.max(axis=0), size=(4000, 2))
+    tube = PolynomialDSRegressorCV(**grid, **ONE_PRIOR).fit(X, y, groups=groups)
+
+    def field_error(m):
+        return np.linalg.norm(m.predict(points) - field(points))
+
+    assert field_error(model) < 0.6 * field_error(tube)
+
+    # on LASA the rollouts from new starts need the tube and the lead-in
+    X, y, groups = sine
+    train = groups % 2 == 0
+    model = PolynomialDSRegressorCV(**grid).fit(X[train], y[train], groups=groups[train])
+    assert model.tube_width_ == 0.05 and model.lead_in_ > 0
+    best = model.cv_results_["params"][model.best_index_]
+    assert model.prior_scores_[0]["smoothing"] == best["smoothing"]
+    rolled = np.isfinite(model.cv_results_["mean_rollout_error"])
+    assert rolled.sum() == 4 and rolled[model.best_index_]
+
+
+def test_held_out_rollout_errors_are_those_of_the_model_rollouts(sine):
+    from plyds_sklearn._core._rollout import ROLLOUT_POINTS, held_out_rollout_errors
+    from plyds_sklearn.metrics import relative_dtw_distance, sample_interval
+
+    X, y, groups = sine
+    fits = [PolynomialDSRegressor(alpha=2, beta=1, tube_width=w).fit(X[groups < 4],
+                                                                      y[groups < 4])
+            for w in (0.0, 0.05)]
+    # the same data: one normalisation, which the batch shares
+    assert_allclose(fits[1].axis_scale_, fits[0].axis_scale_)
+    demos = [X[groups == g] for g in (4, 5)]
+    steps = [sample_interval(X[groups == g], y[groups == g]) for g in (4, 5)]
+    errors = held_out_rollout_errors(
+        np.stack([m.coef_ for m in fits]), fits[0].field_exponents_, demos, steps,
+        offset=fits[0].attractor_, unit=fits[0].axis_scale_, max_speed=np.inf, horizon=2.0)
+    assert errors.shape == (2, 2)
+    for m, row in zip(fits, errors):
+        for demo, step, error in zip(demos, steps, row):
+            stride = max(1, (len(demo) - 1) // ROLLOUT_POINTS)
+            reference = demo[::stride]
+            path = m.rollout(demo[0], dt=stride * step, n_steps=2 * (len(reference) - 1),
+                             max_speed=np.inf)[0]
+            assert error == pytest.approx(relative_dtw_distance(path, reference), rel=1e-9)

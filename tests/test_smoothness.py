@@ -104,3 +104,36 @@ def test_strong_smoothing_approaches_the_best_linear_field(spiral_demos):
     speed = np.sqrt(np.mean(np.sum(y**2, axis=1)))
     error = np.sqrt(np.mean(np.sum((stiff.predict(grid) - linear.predict(grid)) ** 2, 1)))
     assert error < 1e-2 * speed
+
+
+def test_auto_smoothing_follows_the_ground_covered_not_the_count(lasa):
+    # three demonstrations, then each recorded three times a little apart: the
+    # nine recordings cover the ground of three, and are smoothed like them
+    from plyds_sklearn._core._demonstrations import covered_demonstrations
+
+    motion = lasa("Sine")
+    extent = np.ptp(motion.data, axis=0).max()
+    rng = np.random.default_rng(0)
+    parts = []
+    for demo in motion.demos[:3]:
+        for repeat in range(3):
+            direction = rng.normal(size=2)
+            offset = 0.003 * extent * direction / np.linalg.norm(direction)
+            parts.append((demo.pos[::4] + (repeat > 0) * offset, demo.vel[::4]))
+    groups = np.repeat(np.arange(9), [len(p) for p, _ in parts])
+    X, y = np.vstack([p for p, _ in parts]), np.vstack([v for _, v in parts])
+    distinct = groups % 3 == 0
+    demos = [np.flatnonzero(groups[distinct] == g) for g in (0, 3, 6)]
+    n_covered = covered_demonstrations(X[distinct], demos)
+    assert 1.5 < n_covered <= 3.0  # they share their ends near the target
+    once = PolynomialDSRegressor(alpha=3, beta=1).fit(X[distinct], y[distinct],
+                                                      groups=groups[distinct])
+    thrice = PolynomialDSRegressor(alpha=3, beta=1).fit(X, y, groups=groups)
+    assert once.smoothing_ == pytest.approx(3e-5 / n_covered)
+    # a count would have given 3e-5 / 9, a third of it
+    assert thrice.smoothing_ == pytest.approx(once.smoothing_, rel=0.1)
+    held_out = motion.demos[5]
+    speed = np.sqrt(np.mean(np.sum(held_out.vel**2, axis=1)))
+    gap = np.sqrt(np.mean(np.sum((once.predict(held_out.pos) - thrice.predict(held_out.pos))**2,
+                                 axis=1)))
+    assert gap < 0.1 * speed

@@ -26,7 +26,8 @@ recovered (kept where it is the recording order already).
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["chain_in_time", "count_demonstrations", "demonstration_labels",
+__all__ = ["chain_in_time", "count_demonstrations", "covered_demonstrations",
+           "demonstration_labels",
            "interval_moments", "recover_demonstrations",
            "split_at_jumps", "time_order_consistency"]
 
@@ -46,6 +47,9 @@ _MISALIGNMENT_COST = 100.0
 # a chain shorter than this fraction of the median one is a fragment, not a
 # demonstration (the samples a chaining of shuffled rows could not place)
 _FRAGMENT_FRACTION = 0.1
+# covered_demonstrations: demonstrations that pass within this fraction of the
+# data's extent of each other cover the same ground
+_COVER_RADIUS = 0.01
 # two chains are joined across a gap of at most this many median links
 _JOIN_STEPS = 5.0
 
@@ -409,3 +413,68 @@ def count_demonstrations(demos):
     """
     lengths = np.array([len(demo) for demo in demos])
     return max(int(np.sum(lengths >= _FRAGMENT_FRACTION * np.median(lengths))), 1)
+
+
+def covered_demonstrations(X, demos, *, radius=_COVER_RADIUS):
+    """How many demonstrations' worth of ground the demonstrations cover.
+
+    Each sample carries its share of its demonstration's path length (half
+    of its two segments). Where ``k`` demonstrations pass within ``radius``
+    of a sample (its own included), the sample's share counts ``1 / k``: the
+    ground they share is covered once. The covered length is divided by the
+    median length of the demonstrations :func:`count_demonstrations` counts.
+    Demonstrations that take distinct routes count one each; a demonstration
+    recorded twice, or many recordings along one route, count about one; a
+    short demonstration counts its fraction of the median.
+
+    Parameters
+    ----------
+    X : ndarray of shape (n_samples, n_dims)
+        Positions, in coordinates where distances are the user's (isotropic).
+    demos : list of ndarray of int
+        Each demonstration's rows in time order.
+    radius : float, default=0.01
+        As a fraction of the data's extent (the largest ``max - min`` over
+        the coordinates).
+
+    Returns
+    -------
+    n_covered : float
+        At least 1.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 1.0, 101)
+    >>> line, other = np.c_[t, 0 * t], np.c_[t, 0.5 + 0 * t]
+    >>> apart = [np.arange(101), np.arange(101, 202)]
+    >>> round(covered_demonstrations(np.vstack([line, other]), apart), 6)
+    2.0
+    >>> round(covered_demonstrations(np.vstack([line, line + 1e-4]), apart), 6)
+    1.0
+    """
+    X = np.asarray(X, dtype=float)
+    extent = float(np.max(X.max(axis=0) - X.min(axis=0)))
+    labels = demonstration_labels(demos, len(X))
+    n_demos = len(demos)
+    share = np.zeros(len(X))
+    lengths = np.zeros(n_demos)
+    for label, demo in enumerate(demos):
+        steps = np.linalg.norm(np.diff(X[demo], axis=0), axis=1)
+        share[demo] = 0.5 * (np.r_[0.0, steps] + np.r_[steps, 0.0])
+        lengths[label] = steps.sum()
+    passing = np.ones(len(X))  # its own demonstration
+    if n_demos > 1 and extent > 0:
+        pairs = cKDTree(X).query_pairs(radius * extent, output_type="ndarray")
+        pairs = pairs[labels[pairs[:, 0]] != labels[pairs[:, 1]]]
+        # each (sample, other demonstration) once, both ways round
+        sample = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        other = np.concatenate([labels[pairs[:, 1]], labels[pairs[:, 0]]])
+        seen = np.unique(sample * n_demos + other)
+        passing += np.bincount(seen // n_demos, minlength=len(X))
+    counted = np.array([len(demo) for demo in demos])
+    counted = counted >= _FRAGMENT_FRACTION * np.median(counted)
+    reference = np.median(lengths[counted])
+    if reference <= 0:
+        return 1.0
+    return max(float(np.sum(share / passing) / reference), 1.0)

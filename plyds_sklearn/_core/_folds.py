@@ -12,7 +12,12 @@ from sklearn.model_selection import GroupKFold, check_cv
 
 from ._demonstrations import demonstration_labels, interval_moments, recover_demonstrations
 
-__all__ = ["demonstration_groups", "demonstration_folds", "sampling_time"]
+__all__ = ["demonstration_groups", "demonstration_folds", "rank_prior_settings",
+           "sampling_time"]
+
+# rank_prior_settings: the relative gain in held-out rollout error another
+# setting must exceed to replace the default priors (see tune_prior_margin.md)
+PRIOR_MARGIN = 0.25
 
 
 def demonstration_groups(X, y, groups=None, *, n_blocks=5):
@@ -124,3 +129,64 @@ def sampling_time(X, y, labels):
     if not moments[1] > 0:
         raise ValueError("cannot estimate the time step: the demonstrations do not move.")
     return float(moments[0] / moments[1])
+
+
+def rank_prior_settings(fold_errors, reference=None, *, margin=PRIOR_MARGIN):
+    """Prior settings in the order a search prefers them, by held-out rollout errors.
+
+    The estimator's default priors are the reference: another setting
+    replaces it only where its mean error is lower by more than ``margin``
+    (relative) *and* by more than one standard error of the paired
+    difference over the folds (``mean(d) + std(d) / sqrt(k) < 0``, ``d``
+    the fold-by-fold differences, ``k`` folds: the one-standard-error
+    rule). Among the settings that do, and the reference, the lowest mean
+    error is chosen. The held-out demonstrations start among the training
+    ones, so a small gain on them says little of starts beside and behind
+    the demonstrations, where the priors' worth lies: a difference within
+    the margin or the folds' noise keeps the priors.
+
+    Parameters
+    ----------
+    fold_errors : dict of hashable to ndarray of shape (n_splits,)
+        Each setting's rollout error on each fold (lower is better).
+    reference : hashable, default=None
+        The setting kept within the margin and the noise; ``None`` (or one
+        not in ``fold_errors``) orders by mean error alone.
+    margin : float, default=0.25
+        The relative improvement over the reference's mean error that
+        another setting must exceed.
+
+    Returns
+    -------
+    settings : list
+        The chosen setting first, then the others by mean error.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> errors = {"priors": np.array([1.0, 1.2, 0.9]), "none": np.array([0.9, 1.3, 0.8])}
+    >>> rank_prior_settings(errors, reference="priors")  # within the noise
+    ['priors', 'none']
+    >>> errors["none"] = np.array([0.5, 0.6, 0.4])  # consistently better
+    >>> rank_prior_settings(errors, reference="priors")
+    ['none', 'priors']
+    >>> errors["none"] = np.array([0.9, 1.1, 0.8])  # consistently, but by 10%
+    >>> rank_prior_settings(errors, reference="priors")
+    ['priors', 'none']
+    """
+    mean = {key: float(np.mean(errors)) for key, errors in fold_errors.items()}
+    order = sorted(fold_errors, key=mean.get)
+    if reference not in fold_errors:
+        return order
+    base = np.asarray(fold_errors[reference], dtype=float)
+
+    def beats_reference(key):
+        difference = np.asarray(fold_errors[key], dtype=float) - base
+        n_splits = len(difference)
+        spread = np.std(difference, ddof=1) / np.sqrt(n_splits) if n_splits > 1 else 0.0
+        return (np.mean(difference) + spread < 0
+                and mean[key] < (1.0 - margin) * mean[reference])
+
+    eligible = [key for key in order if key == reference or beats_reference(key)]
+    chosen = eligible[0]
+    return [chosen] + [key for key in order if key != chosen]

@@ -10,7 +10,16 @@ the speed-limited field ``f(x) * min(1, max_speed / |f(x)|)`` instead: that is
 
 import numpy as np
 
-__all__ = ["check_rollout_arguments", "default_max_speed", "speed_limited", "rk4_rollout"]
+from ._dtw import relative_dtw
+from ._polynomial import evaluate_monomials
+
+__all__ = ["check_rollout_arguments", "default_max_speed", "held_out_rollout_errors",
+           "speed_limited", "rk4_rollout"]
+
+# the rollouts that compare fields on held-out demonstrations: each
+# demonstration subsampled to about this many steps over its duration (its
+# relative DTW compares 200 points)
+ROLLOUT_POINTS = 200
 
 # the default speed limit of rollouts, in multiples of the fastest demonstrated speed
 ROLLOUT_SPEED_FACTOR = 2.0
@@ -75,8 +84,9 @@ def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed, offset=None, unit=None)
         Maps positions of shape (n_starts, n_dims) to velocities of that shape.
     X0 : ndarray of shape (n_starts, n_dims)
         Start positions.
-    dt : float
-        Time step.
+    dt : float or ndarray of shape (n_starts,)
+        Time step, one for all starts or one per start (each start then
+        takes ``n_steps`` steps of its own).
     n_steps : int
         Number of steps.
     max_speed : float
@@ -105,6 +115,8 @@ def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed, offset=None, unit=None)
     def field(points):
         return speed_limited(velocity(points), max_speed, unit)
 
+    dt = np.asarray(dt, dtype=float)
+    dt = dt[:, None] if dt.ndim == 1 else dt  # one step per start
     half, sixth = 0.5 * dt, dt / 6.0
     for step in range(1, n_steps + 1):
         k1 = field(X)
@@ -114,3 +126,67 @@ def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed, offset=None, unit=None)
         X = X + sixth * (k1 + 2.0 * (k2 + k3) + k4)
         paths[step] = offset + scale * X
     return paths.transpose(1, 0, 2)
+
+
+def held_out_rollout_errors(coefs, exponents, demos, steps, *, offset, unit, max_speed,
+                            horizon):
+    """Relative DTW of several polynomial fields' rollouts from each demonstration's start.
+
+    Each demonstration is subsampled to about ``ROLLOUT_POINTS`` samples, its
+    time step multiplied alike, and every field is rolled out from its first
+    sample for ``horizon`` times its duration on that coarser clock: all
+    fields and demonstrations in one batch (each start with its own step),
+    the monomials evaluated once per step for all of them. The fields need
+    not be stable: a rollout that leaves the motion scores badly, as it
+    should.
+
+    Parameters
+    ----------
+    coefs : ndarray of shape (n_fields, n_monomials, n_dims)
+        Coefficients of each field on the monomials ``exponents``, in the
+        coordinates ``u`` with ``x = offset + unit * u``.
+    exponents : ndarray of shape (n_monomials, n_dims)
+    demos : list of ndarray of shape (n_samples_k, n_dims)
+        Demonstrated positions, in time order.
+    steps : array-like of shape (n_demos,)
+        Each demonstration's time step.
+    offset, unit : ndarray of shape (n_dims,)
+    max_speed : float
+        Speed limit of the rollouts (units of ``x`` per time).
+    horizon : float
+        Rollout duration relative to each demonstration's.
+
+    Returns
+    -------
+    errors : ndarray of shape (n_fields, n_demos)
+        :func:`~._dtw.relative_dtw` of each rollout and its subsampled
+        demonstration.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> line = np.column_stack([np.linspace(1.0, 0.0, 101), np.zeros(101)])
+    >>> decay = -np.eye(2)[None]  # f(u) = -u on the monomials u1, u2
+    >>> errors = held_out_rollout_errors(decay, np.eye(2, dtype=int), [line], [0.01],
+    ...     offset=np.zeros(2), unit=np.ones(2), max_speed=np.inf, horizon=2.0)
+    >>> errors.shape, bool(errors[0, 0] < 0.05)
+    ((1, 1), True)
+    """
+    strides = [max(1, (len(demo) - 1) // ROLLOUT_POINTS) for demo in demos]
+    references = [np.asarray(demo, dtype=float)[::stride]
+                  for demo, stride in zip(demos, strides)]
+    steps = np.asarray(steps, dtype=float) * strides
+    n_steps = [max(1, int(np.ceil(horizon * (len(ref) - 1)))) for ref in references]
+    n_fields, n_demos = len(coefs), len(references)
+    # row r of the batch: field r // n_demos from demonstration r % n_demos's start
+    row_coefs = np.asarray(coefs, dtype=float)[np.repeat(np.arange(n_fields), n_demos)]
+
+    def field(U):
+        return np.einsum("nf,nfd->nd", evaluate_monomials(U, exponents), row_coefs)
+
+    starts = np.tile([ref[0] for ref in references], (n_fields, 1))
+    paths = rk4_rollout(field, (starts - offset) / unit, dt=np.tile(steps, n_fields),
+                        n_steps=max(n_steps), max_speed=max_speed, offset=offset, unit=unit)
+    paths = paths.reshape(n_fields, n_demos, *paths.shape[1:])
+    return np.array([[relative_dtw(path[: n + 1], ref)
+                      for path, n, ref in zip(rows, n_steps, references)] for rows in paths])

@@ -20,7 +20,7 @@ __all__ = ["curvature_gram", "curvature_factor", "default_smoothing", "smoothing
 
 # the box of the prior reaches this fraction of the data's width beyond it
 _BOX_WIDENING = 0.1
-# smoothing="auto": this weight divided by the number of demonstrations (capped)
+# smoothing="auto": this weight divided by the demonstrations' covered ground (capped)
 _SMOOTHING_PER_DEMO = 3e-5
 _MAX_COUNTED_DEMOS = 30
 
@@ -142,30 +142,33 @@ def curvature_factor(exponents, lower, upper):
 def default_smoothing(n_demos):
     """The weight of the curvature prior for ``smoothing="auto"``.
 
-    ``3e-5 / n_demos``, with ``n_demos`` the number of demonstrations
-    (from ``groups`` or found in the data,
-    :func:`~plyds_sklearn._core._demonstrations.recover_demonstrations`),
-    at most 30. The
-    loss is a mean over samples, and the samples of one demonstration are
-    one observation of the field's shape: each further demonstration is
-    another, so the prior's weight shrinks as they accumulate, as a
-    Bayesian prior's does against a likelihood. The cap bounds the effect
-    of data given out of time order (each jump would count as a
-    demonstration); it was 10 until a tuning set of 35 simulated-arm
-    demonstrations per task (``benchmarks/tune_3d.py``) measured ``1e-6``
-    (30 counted) ahead of ``3e-6`` (10 counted): rollout DTW ratio to LPV-DS
-    0.77 vs 0.82, velocity MSE ratio 0.82 vs 0.86 (with the start trim and
-    the 3-D lead-in). The constant was measured on the 18 LASA motions outside
-    the paper protocol's eight, with demonstrations 1-4 only (training one,
+    ``3e-5 / n_demos``, with ``n_demos`` the demonstrations' worth of ground
+    the data cover (:func:`~plyds_sklearn._core._demonstrations.covered_demonstrations`:
+    demonstrations along distinct routes count one each, ground that several
+    pass within 1% of the extent of counts once), at most 30. The loss is a
+    mean over samples, and the samples of one demonstration are one
+    observation of the field's shape: each further demonstration along new
+    ground is another, so the prior's weight shrinks as they accumulate, as
+    a Bayesian prior's does against a likelihood; a demonstration repeated
+    along the same ground observes the same stretch of the field again and
+    shrinks it less. The cap bounds the effect of data given out of time
+    order (pieces of demonstrations that could not be chained); it was 10
+    until a tuning set of 35 simulated-arm demonstrations per task
+    (``benchmarks/tune_3d.py``) measured ``1e-6`` (30 counted) ahead of
+    ``3e-6`` (10 counted): rollout DTW ratio to LPV-DS 0.77 vs 0.82,
+    velocity MSE ratio 0.82 vs 0.86 (with the start trim and the 3-D
+    lead-in). The constant was measured on the 18 LASA motions outside the
+    paper protocol's eight, with demonstrations 1-4 only (training one,
     validating on the other three, and training three, validating on the
-    fourth): held out, ``3e-5 / n_demos`` had a geometric-mean MSE ratio to
-    LPV-DS of 0.21 from one demonstration and 0.61 from three, within 8%
-    of the best fixed value for each (see ``benchmarks/tune_defaults.py``).
+    fourth), when demonstrations were counted rather than their ground:
+    held out, ``3e-5 / n_demos`` had a geometric-mean MSE ratio to LPV-DS of
+    0.21 from one demonstration and 0.61 from three, within 8% of the best
+    fixed value for each (see ``benchmarks/tune_defaults.py``).
 
     Parameters
     ----------
-    n_demos : int
-        Number of demonstrations.
+    n_demos : float
+        Demonstrations (covered ground, or a count).
 
     Returns
     -------
@@ -176,4 +179,4 @@ def default_smoothing(n_demos):
     >>> default_smoothing(1), default_smoothing(3), default_smoothing(100)
     (3e-05, 1e-05, 1e-06)
     """
-    return _SMOOTHING_PER_DEMO / min(max(int(n_demos), 1), _MAX_COUNTED_DEMOS)
+    return _SMOOTHING_PER_DEMO / min(max(float(n_demos), 1.0), _MAX_COUNTED_DEMOS)

@@ -4,6 +4,8 @@ import weakref
 
 import numpy as np
 
+from .._core import _dtw
+from .._core._dtw import path_length
 from .._core._demonstrations import interval_moments, recover_demonstrations, split_at_jumps
 from ..utils._sklearn import check_is_fitted
 
@@ -81,17 +83,12 @@ def sample_interval(X, velocities):
     return along / power
 
 
-def _subsample(curve, max_points):
-    if len(curve) <= max_points:
-        return curve
-    return curve[np.linspace(0, len(curve) - 1, max_points).round().astype(int)]
-
-
 def dtw_distance(path, reference, *, max_points=200):
     """Dynamic time warping distance between a rollout and a demonstration.
 
-    Computed by :func:`similaritymeasures.dtw` (Euclidean point distance) on
-    both curves evenly subsampled to at most ``max_points`` points (DTW costs
+    The cumulative cost of the best monotone matching with Euclidean point
+    distances (as :func:`similaritymeasures.dtw`, to rounding), on both
+    curves evenly subsampled to at most ``max_points`` points (DTW costs
     ``O(len(path) * len(reference))``).
 
     Parameters
@@ -112,16 +109,7 @@ def dtw_distance(path, reference, *, max_points=200):
     >>> dtw_distance(line, line), round(dtw_distance(line + [0, 0.1], line), 6)
     (0.0, 5.0)
     """
-    import similaritymeasures
-
-    path = _subsample(np.asarray(path, dtype=float), max_points)
-    reference = _subsample(np.asarray(reference, dtype=float), max_points)
-    return float(similaritymeasures.dtw(path, reference)[0])
-
-
-def _dtw_scale(reference, max_points):
-    # what turns a DTW distance into a mean matched distance per path length
-    return min(max_points, len(reference)) * max(path_length(reference), 1e-300)
+    return _dtw.dtw_distance(path, reference, max_points)
 
 
 def relative_dtw_distance(path, reference, *, max_points=200):
@@ -149,9 +137,7 @@ def relative_dtw_distance(path, reference, *, max_points=200):
     >>> round(relative_dtw_distance(line + [0, 0.1], line), 6)
     0.1
     """
-    reference = np.asarray(reference, dtype=float)
-    return dtw_distance(path, reference, max_points=max_points) / _dtw_scale(reference,
-                                                                              max_points)
+    return _dtw.relative_dtw(path, reference, max_points)
 
 
 def _triangle_areas(a, b, c):
@@ -259,18 +245,6 @@ def rollout_mse(path, reference):
     return 0.5 * float(np.mean(np.sum(error**2, axis=1)))
 
 
-def path_length(curve):
-    """Length of a polyline, the sum of its segments.
-
-    Examples
-    --------
-    >>> path_length([[0.0, 0.0], [3.0, 4.0], [3.0, 5.0]])
-    6.0
-    """
-    curve = np.asarray(curve, dtype=float)
-    return float(np.sum(np.linalg.norm(np.diff(curve, axis=0), axis=1)))
-
-
 ROLLOUT_METRICS = ("dtw", "relative_dtw", "mse", "sea", "final_error")
 
 
@@ -349,7 +323,7 @@ def reproduction_errors(estimator, demos, *, dt, horizon=2.0, max_points=200):
         dtw = dtw_distance(path, demo, max_points=max_points)
         aligned = path[: len(demo)]
         out["dtw"].append(dtw)
-        out["relative_dtw"].append(dtw / _dtw_scale(demo, max_points))
+        out["relative_dtw"].append(dtw / _dtw.dtw_scale(demo, max_points))
         out["mse"].append(rollout_mse(path, demo))
         out["sea"].append(swept_error_area(aligned, demo))
         out["final_error"].append(float(np.linalg.norm(path[-1] - estimator.attractor_)))
