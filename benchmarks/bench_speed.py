@@ -16,14 +16,17 @@ Prints, in one run on this machine (medians of ``--repeats`` runs):
    default one (:func:`~plyds_sklearn._core._conic.default_direct_solve_method`,
    faer where Clarabel has it), on LASA Angle at the defaults and on 7-D at
    alpha=2;
-3. ``PolynomialDSRegressorCV()`` (default grid; folds scored from
-   unconstrained fits, then with ``fold_fits="certified"``) against one
-   ``LPVDSRegressor`` fit on the same data;
+3. ``PolynomialDSRegressorCV()`` (default grid, whose four prior settings
+   are compared by rollouts; folds scored from unconstrained fits), the
+   same with one prior setting (the grid before the comparison), and with
+   ``fold_fits="certified"``, against one ``LPVDSRegressor`` fit on the
+   same data, and what the comparison of prior settings costs;
 4. a rollout of 10 000 starts x 1000 steps of a 2-D alpha=3 field.
 
 Targets (issue "Speed"): ratio <= 3 at the defaults on 7 000 and 70 000
-samples, 7-D alpha=2 certified in <= 5 s, the CV search <= 1 LPV-DS fit,
-the rollout <= 3 s::
+samples, 7-D alpha=2 certified in <= 5 s, the CV search with one prior setting <=
+1 LPV-DS fit, the comparison of prior settings <= 1.5 more (issue "Defaults
+that read the user's data"), the rollout <= 3 s::
 
     python benchmarks/bench_speed.py [--quick] [--repeats 5]
 """
@@ -182,14 +185,23 @@ def main(argv=None):
         lpvds = LPVDSRegressor(random_state=0)
         lpv_time = median_time(lambda: lpvds.fit(X[train], y[train]), repeats)
         print()
-        for fold_fits in ("auto", "certified"):
-            search = PolynomialDSRegressorCV(fold_fits=fold_fits)
-            cv_time = median_time(lambda: search.fit(X[train], y[train],
-                                                     groups=angle.groups[train]), repeats)
-            print(f"PolynomialDSRegressorCV(fold_fits={fold_fits!r}) on Angle (5 demos): "
-                  f"{cv_time:.2f} s, {len(search.cv_results_['params'])} candidates x "
-                  f"{search.n_splits_} folds; one LPV-DS fit {lpv_time:.2f} s: "
-                  f"ratio {cv_time / lpv_time:.2f} (target <= 1)")
+        one_prior = dict(tube_widths=(0.05,), lead_ins=("auto",))
+        searches = {"PolynomialDSRegressorCV()": PolynomialDSRegressorCV(),
+                    "one prior setting": PolynomialDSRegressorCV(**one_prior),
+                    "PolynomialDSRegressorCV(fold_fits='certified')":
+                        PolynomialDSRegressorCV(fold_fits="certified")}
+        cv_times = {}
+        for name, search in searches.items():
+            cv_times[name] = median_time(lambda: search.fit(X[train], y[train],
+                                                            groups=angle.groups[train]),
+                                         repeats)
+            print(f"{name} on Angle (5 demos): {cv_times[name]:.2f} s, "
+                  f"{len(search.cv_results_['params'])} candidates x {search.n_splits_} "
+                  f"folds; one LPV-DS fit {lpv_time:.2f} s: ratio "
+                  f"{cv_times[name] / lpv_time:.2f}")
+        extra = cv_times["PolynomialDSRegressorCV()"] - cv_times["one prior setting"]
+        print(f"comparing the four prior settings (tube 0 / 0.05 x lead-in 0 / auto) by "
+              f"rollouts costs {extra / lpv_time:.2f} LPV-DS fits (target <= 1.5)")
 
     # rollout of 10 000 starts x 1000 steps
     model = PolynomialDSRegressor(alpha=3, beta=1).fit(X, y)

@@ -25,8 +25,8 @@ Methods (:func:`make_methods`): ``PLYDS`` (``PolynomialDSRegressor()``, its
 defaults), ``PLYDS-no-prior`` (the same without the curvature, tube and
 lead-in priors and the start trim), ``PLYDS-smoothing`` (that with the
 curvature prior), ``PLYDS-CV`` (``PolynomialDSRegressorCV()`` with the
-trajectory labels as ``groups``), ``PLYDS-CV-free`` (the same search with
-no prior among its candidates too), ``LPV-DS`` and ``SEDS``
+trajectory labels as ``groups``: its grid has no tube and no lead-in too,
+compared with the default priors by held-out rollouts), ``LPV-DS`` and ``SEDS``
 (``random_state=0``). No attractor is passed: each estimator's default is
 used, and its distance to the true equilibrium is recorded.
 
@@ -75,7 +75,7 @@ from plyds_sklearn._core._demonstrations import recover_demonstrations
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
 SCALE = 50.0  # L, the box half-width in "mm"
-METHODS = ["PLYDS", "PLYDS-no-prior", "PLYDS-smoothing", "PLYDS-CV", "PLYDS-CV-free",
+METHODS = ["PLYDS", "PLYDS-no-prior", "PLYDS-smoothing", "PLYDS-CV",
            "LPV-DS", "SEDS"]
 # PLYDS-no-prior plus one of the default's priors: which one moves the field error
 # (not run unless asked with --methods)
@@ -286,9 +286,6 @@ def make_methods():
         # the certified fit alone: no curvature, tube, lead-in prior nor start trim
         "PLYDS-no-prior": PolynomialDSRegressor(**no_prior),
         "PLYDS-CV": PolynomialDSRegressorCV(),
-        # the search whose grid can switch the tube, the lead-in and the trim off
-        "PLYDS-CV-free": PolynomialDSRegressorCV(tube_widths=(0.0, 0.05), lead_ins=(0.0, "auto"),
-                                                 trim_starts=(0.0, 0.05)),
         "LPV-DS": LPVDSRegressor(random_state=0),
         "SEDS": SEDSRegressor(random_state=0),
         "PLYDS-smoothing": one_prior("smoothing"),

@@ -96,17 +96,19 @@ def make_methods(quick, select, grid_methods=()):
         "PLYDS": (PolynomialDSRegressor(), None),
         "PLYDS-CV": (PolynomialDSRegressorCV(alphas=(3, 4), smoothings=(1e-5, 1e-4))
                      if quick else PolynomialDSRegressorCV(), None),
-        # the same search scored by held-out rollouts, over two tube widths
+        # the same search scored by held-out rollouts, over two tube widths (the
+        # lead-in kept, as before the default grid compared it)
         "PLYDS-CV-rollout": (PolynomialDSRegressorCV(
-            alphas=(3,), smoothings=(1e-5,), tube_widths=(0.03, 0.06), scoring="rollout")
-            if quick else PolynomialDSRegressorCV(tube_widths=(0.03, 0.06),
+            alphas=(3,), smoothings=(1e-5,), tube_widths=(0.03, 0.06), lead_ins=("auto",),
+            scoring="rollout")
+            if quick else PolynomialDSRegressorCV(tube_widths=(0.03, 0.06), lead_ins=("auto",),
                                                   scoring="rollout"), None),
         # the start trim chosen per task on time-aligned held-out rollouts (the
         # Table 1 metric), smoothing as chosen on the 3-D tuning data
         # (results/tune_trim_start.md)
         "PLYDS-CV-timed": (PolynomialDSRegressorCV(
             alphas=(3,) if quick else "auto", smoothings=(1e-6,), trim_starts=(0.02, 0.05, 0.1),
-            scoring="rollout_mse"), None),
+            tube_widths=(0.05,), lead_ins=("auto",), scoring="rollout_mse"), None),
         "SEDS": (SEDSRegressor(max_iter=100 if quick else 500, random_state=0),
                  {"n_components": [3, 5]}),
         "LPV-DS": (LPVDSRegressor(random_state=0), {"n_components": [3, 5, 7]}),

@@ -41,10 +41,9 @@ is represented in both the training and the test demonstrations.
 
 Methods: ``PLYDS`` is ``PolynomialDSRegressor()`` with its defaults;
 ``PLYDS-no-prior`` the same with the curvature, tube, lead-in priors and the
-start trim off; ``PLYDS-CV-free`` the same search with no prior among its candidates too
-(``tube_widths=(0, 0.05), lead_ins=(0, "auto"), trim_starts=(0, 0.05)``);
-``PLYDS-CV`` is ``PolynomialDSRegressorCV()`` fitted with the
-demonstration labels as groups; ``LPV-DS`` (the reference) and ``SEDS`` with
+start trim off; ``PLYDS-CV`` is ``PolynomialDSRegressorCV()`` fitted with the
+demonstration labels as groups (its grid has no tube and no lead-in too,
+compared with the default priors by held-out rollouts); ``LPV-DS`` (the reference) and ``SEDS`` with
 ``random_state=0`` and their defaults (components by BIC); ``BC`` with the
 settings of ``benchmarks.lasa.make_methods``.
 
@@ -108,7 +107,7 @@ MIRRORED = (2, 3, 6)
 SETS = {"evaluation": EVALUATION_MOTIONS, "tuning": list(COMPOSED)}
 PAPER_MOTIONS = {"GShape", "PShape", "Sine", "Worm", "Angle", "CShape", "NShape",
                  "DoubleBendedLine"}
-METHODS = ["PLYDS", "PLYDS-no-prior", "PLYDS-CV", "PLYDS-CV-free", "LPV-DS", "SEDS", "BC"]
+METHODS = ["PLYDS", "PLYDS-no-prior", "PLYDS-CV", "LPV-DS", "SEDS", "BC"]
 QUICK_METHODS = ["PLYDS", "LPV-DS"]
 REFERENCE_METHOD = "LPV-DS"
 QUICK_SUBSAMPLE = 8
@@ -219,9 +218,6 @@ def make_methods(quick=False):
         "PLYDS-no-prior": PolynomialDSRegressor(smoothing=0.0, tube_width=0.0,
                                                 lead_in=0.0, trim_start=0.0),
         "PLYDS-CV": PolynomialDSRegressorCV(),
-        # the search whose grid can switch the tube, the lead-in and the trim off
-        "PLYDS-CV-free": PolynomialDSRegressorCV(tube_widths=(0.0, 0.05), lead_ins=(0.0, "auto"),
-                                                 trim_starts=(0.0, 0.05)),
         "LPV-DS": LPVDSRegressor(random_state=0),
         "SEDS": SEDSRegressor(random_state=0),
         # the LASA benchmark's settings, so that the two benchmarks' BC agree
