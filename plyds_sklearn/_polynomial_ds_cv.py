@@ -51,6 +51,11 @@ BINDING_COST = 0.1
 _NORMALISATION = ("n_features_in_", "attractor_", "scale_", "max_demo_speed_", "axis_scale_")
 
 
+def _setting(candidate):
+    """A candidate's prior setting: its values of ``PRIOR_KEYS``."""
+    return tuple(candidate[key] for key in PRIOR_KEYS)
+
+
 def _candidates(alphas, betas, tube_widths, lead_ins, trim_starts, smoothings):
     # ties go to the first: lower degrees, narrower tubes, shorter lead-ins and
     # trims (no prior first), stronger smoothing
@@ -143,9 +148,9 @@ def _fold_scores(base, candidates, X, y, sample_weight, labels, train, test, sco
         for name in _NORMALISATION:
             setattr(model, name, getattr(normalised, name))
         start = perf_counter()
-        key = tuple(params[k] for k in PRIOR_KEYS)
+        key = _setting(params)
         if key not in shared:
-            same = [c for c in candidates if tuple(c[k] for k in PRIOR_KEYS) == key]
+            same = [c for c in candidates if _setting(c) == key]
             shared[key] = _FoldData(model, demos, same, certified)
         try:
             flag = _fit_candidate(model, params, shared[key], demos, certified)
@@ -553,7 +558,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
             # tell what the priors do beside and behind it, so the default
             # priors stay (benchmarks/results/tune_prior_margin.md)
             default = [c for c in candidates
-                       if tuple(c[k] for k in PRIOR_KEYS) == self._default_priors()]
+                       if _setting(c) == self._default_priors()]
             candidates = default or candidates
         folds = demonstration_folds(X, y, labels, self.cv)
         scorer = self._scorer()
@@ -571,8 +576,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
             # the candidates in an order the certified fit cannot follow; the
             # prior setting stays the one the rollouts chose
             certified = True
-            same = [c for c in candidates
-                    if all(c[k] == params[k] for k in PRIOR_KEYS)]
+            same = [c for c in candidates if _setting(c) == _setting(params)]
             self._search(same, *data, certified=certified, compare_priors=False)
             params, result, cost = self._refit(demos, certified, refits)
         self.fold_fits_ = "certified" if certified else "unconstrained"
@@ -592,7 +596,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         """Whether the grid has several prior settings and a velocity scoring
         (a rollout scoring ranks every candidate by its rollouts already)."""
         rollout = isinstance(self.scoring, str) and self.scoring in ("rollout", "rollout_mse")
-        settings = {tuple(c[k] for k in PRIOR_KEYS) for c in candidates}
+        settings = {_setting(c) for c in candidates}
         return not rollout and len(settings) > 1
 
     def _compares_priors(self, candidates):
@@ -626,11 +630,10 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         rollout_errors = np.full(scores.shape, np.nan)
         if compare_priors and self._compares_priors(candidates):
             # each prior setting's best-scored candidate, rolled out from the
-            # held-out demonstrations' starts
-            horizon = 1.0 if self.single_demonstration_ else 2.0
+            # held-out demonstrations' starts, for twice their duration
             winners = {}
             for index in by_score:
-                winners.setdefault(tuple(candidates[index][k] for k in PRIOR_KEYS), index)
+                winners.setdefault(_setting(candidates[index]), index)
             for split, ((_, test), result) in enumerate(zip(folds, results)):
                 # the winners of one fold share its normalisation; one batch per
                 # field basis (the degree)
@@ -641,7 +644,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
                 for indices in by_basis.values():
                     errors = _fold_rollout_errors(
                         [result[3][k] for k in indices], X[test], y[test], labels[test],
-                        horizon=horizon)
+                        horizon=2.0)
                     rollout_errors[indices, split] = errors.mean(axis=1)
             fold_errors = {key: rollout_errors[index] for key, index in winners.items()}
             ranked = rank_prior_settings(fold_errors, reference=self._default_priors(),
@@ -656,7 +659,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
             # settings in that order, then candidates by their score
             position = {key: rank for rank, key in enumerate(ranked)}
             by_score = sorted(by_score, key=lambda k: position[
-                tuple(candidates[k][key] for key in PRIOR_KEYS)])
+                _setting(candidates[k])])
         self.cv_results_.update(
             {f"split{k}_rollout_error": rollout_errors[:, k] for k in range(len(folds))})
         self.cv_results_["mean_rollout_error"] = rollout_errors.mean(axis=1)
