@@ -444,11 +444,13 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         length = self.lead_in if lead_in is None else lead_in
         if isinstance(length, str):  # "auto"
             length = default_lead_in(Z.shape[1])
-        # the priors act in the user's geometry (isotropic coordinates)
+        # the priors act in the user's geometry (isotropic coordinates), the
+        # trim's threshold on speeds per axis extent (tune_trim_start.md)
         X, V, w = prior_samples(
             Z * ratio, Zdot * ratio, weights, demos,
             trim_start=self.trim_start if trim_start is None else trim_start,
             lead_in=length, tube_width=width, tube_gain=self.tube_gain,
+            axis_extent=ratio,
         )
         return X / ratio, V / ratio, w
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 from scipy.spatial.distance import cdist
 
 from plyds_sklearn._core._tube import (
@@ -118,6 +118,21 @@ def test_start_trim_cuts_each_demonstration_until_it_reaches_its_speed_threshold
         assert not keep[block][:first].any() and keep[block][first:].all()
     # the deceleration into the target is kept: only the start is cut
     assert keep[199] and keep[-1]
+
+
+def test_start_trim_measured_per_axis_extent_ignores_a_stretched_axis():
+    # a start that accelerates along y, then a fast stretch along x: stretching
+    # x tenfold moves the isotropic threshold, not the one per axis extent
+    t = np.linspace(0.0, 1.0, 100)
+    V = np.c_[np.where(t > 0.3, -1.0, 0.0), np.where(t <= 0.3, -t / 0.3 * 0.5, 0.0)]
+    demos = [np.arange(100)]
+    stretch = np.array([10.0, 1.0])
+    per_axis = start_transient_mask(V, fraction=0.3, demos=demos, axis_extent=np.ones(2))
+    stretched = start_transient_mask(V * stretch, fraction=0.3, demos=demos,
+                                     axis_extent=stretch)
+    assert_array_equal(per_axis, stretched)
+    isotropic = start_transient_mask(V * stretch, fraction=0.3, demos=demos)
+    assert isotropic.sum() < per_axis.sum()
 
 
 def test_start_trim_off_or_at_rest_keeps_every_sample():

@@ -274,7 +274,7 @@ def lead_in_samples(X, velocities, weights, *, length, demos, weight=0.25, clear
     return tuple(np.concatenate(parts) for parts in zip(*out))
 
 
-def start_transient_mask(velocities, *, fraction, demos):
+def start_transient_mask(velocities, *, fraction, demos, axis_extent=None):
     """The samples left once each demonstration's acceleration from rest is cut.
 
     For each demonstration, the samples before
@@ -290,6 +290,10 @@ def start_transient_mask(velocities, *, fraction, demos):
         ``[0, 1)``. ``0`` keeps every sample.
     demos : list of ndarray of int
         Each demonstration's rows in time order.
+    axis_extent : ndarray of shape (n_dims,), default=None
+        Each axis's extent: the speeds are measured on the velocities divided
+        by it, so that the threshold does not depend on which axis the
+        motion's start lies along. ``None`` measures them as given.
 
     Returns
     -------
@@ -302,7 +306,10 @@ def start_transient_mask(velocities, *, fraction, demos):
     >>> start_transient_mask(V, fraction=0.5, demos=[np.arange(6)]).tolist()
     [False, False, True, True, True, True]
     """
-    speeds = np.linalg.norm(np.asarray(velocities, dtype=float), axis=1)
+    velocities = np.asarray(velocities, dtype=float)
+    if axis_extent is not None:
+        velocities = velocities / np.asarray(axis_extent, dtype=float)
+    speeds = np.linalg.norm(velocities, axis=1)
     keep = np.ones(len(speeds), dtype=bool)
     if fraction <= 0:
         return keep
@@ -313,7 +320,7 @@ def start_transient_mask(velocities, *, fraction, demos):
 
 
 def prior_samples(X, velocities, weights, demos, *, trim_start, lead_in, tube_width,
-                  tube_gain, yield_to_data=True):
+                  tube_gain, axis_extent=None, yield_to_data=True):
     """The training samples of the certified fit: the demonstrations with their priors.
 
     Each demonstration's start transient is cut (:func:`start_transient_mask`;
@@ -334,6 +341,10 @@ def prior_samples(X, velocities, weights, demos, *, trim_start, lead_in, tube_wi
     trim_start, lead_in, tube_width, tube_gain : float
         As the parameters of :class:`~plyds_sklearn.PolynomialDSRegressor`
         (``lead_in`` resolved).
+    axis_extent : ndarray of shape (n_dims,), default=None
+        Each axis's extent, by which the start trim's speeds are measured
+        (:func:`start_transient_mask`); the lead-in and the tube act in the
+        coordinates given.
     yield_to_data : bool, default=True
         Leave out the corrective samples that another demonstration's real
         samples contradict (``labels`` of :func:`corrective_samples`).
@@ -354,7 +365,8 @@ def prior_samples(X, velocities, weights, demos, *, trim_start, lead_in, tube_wi
     >>> len(Xp), round(float(wp[:11].sum()), 12)  # 11 + 2 lead-in, each + 2 copies
     (37, 1.0)
     """
-    keep = start_transient_mask(velocities, fraction=trim_start, demos=demos)
+    keep = start_transient_mask(velocities, fraction=trim_start, demos=demos,
+                                axis_extent=axis_extent)
     if not np.all(keep):  # the kept samples keep the data term's total weight
         new_index = np.cumsum(keep) - 1
         demos = [new_index[demo[keep[demo]]] for demo in demos]
