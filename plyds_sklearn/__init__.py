@@ -22,7 +22,7 @@ from .baselines import BCRegressor, LPVDSRegressor, PolynomialLSRegressor, SEDSR
 from .exceptions import CertificateError, DemonstrationWarning
 from ._verify import verify_certificate
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 __all__ = [
     "BCRegressor",

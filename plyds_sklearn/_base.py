@@ -14,10 +14,11 @@ import numpy as np
 from ._core._demonstrations import recover_demonstrations
 from ._core._rollout import check_rollout_arguments, rk4_rollout
 from ._core._targets import demonstration_warnings, final_positions, resolve_attractor
+from ._version import __version__
 from .exceptions import DemonstrationWarning
 from .utils._sklearn import check_is_fitted, validate_data
 
-__all__ = ["DynamicalSystemMixin", "check_velocity_shape", "rms_speed", "unchecked_velocity"]
+__all__ = ["DynamicalSystemMixin", "check_velocity_shape", "unchecked_velocity"]
 
 
 def unchecked_velocity(estimator):
@@ -43,11 +44,6 @@ def check_velocity_shape(X, y):
     return y
 
 
-def rms_speed(velocities, weights):
-    """Weighted root-mean-square speed: the estimators' velocity unit."""
-    return float(np.sqrt(weights @ np.sum(velocities**2, axis=1)))
-
-
 class DynamicalSystemMixin:
     """Mixin for estimators of a velocity field ``xdot = f(x)`` with an attractor.
 
@@ -61,8 +57,6 @@ class DynamicalSystemMixin:
     """
 
     def __getstate__(self):
-        from . import __version__
-
         state = super().__getstate__()
         state = dict(state) if isinstance(state, dict) else state
         if isinstance(state, dict) and hasattr(self, "n_features_in_"):
@@ -70,8 +64,6 @@ class DynamicalSystemMixin:
         return state
 
     def __setstate__(self, state):
-        from . import __version__
-
         if isinstance(state, dict):
             pickled = state.pop("_plyds_version", __version__)
             if pickled != __version__:
@@ -90,18 +82,20 @@ class DynamicalSystemMixin:
         tags.target_tags.single_output = False
         return tags
 
-    def _validate_demonstrations(self, X, y, sample_weight=None, groups=None):
+    def _validate_demonstrations(self, X, y, sample_weight=None, groups=None, *,
+                                 validated=False):
         """Validate (X, y), set the normalisation; return ``(Z, Zdot, weights, demos)``.
 
         ``demos`` are the demonstrations' rows in time order
         (:func:`~plyds_sklearn._core._demonstrations.recover_demonstrations`:
         from ``groups``, else found in the data, in any row order).
+        ``validated=True``: ``X`` and ``y`` are arrays that
+        :meth:`_validate_xy` returned (a search's folds), not checked again.
         """
-        X, y = validate_data(
-            self, X, y, multi_output=True, y_numeric=True, ensure_min_samples=2,
-            dtype=np.float64,
-        )
-        y = check_velocity_shape(X, y)
+        if validated:
+            self.n_features_in_ = X.shape[1]
+        else:
+            X, y = self._validate_xy(X, y)
         speeds = np.linalg.norm(y, axis=1)
         if not np.any(speeds > 0):
             raise ValueError(
@@ -124,6 +118,15 @@ class DynamicalSystemMixin:
         self.scale_ = scale
         self.max_demo_speed_ = float(speeds.max())
         return (X - attractor) / scale, y / scale, weights, demos
+
+    def _validate_xy(self, X, y):
+        """``(X, y)`` checked as scikit-learn does (``n_features_in_`` set),
+        velocities of the positions' shape."""
+        X, y = validate_data(
+            self, X, y, multi_output=True, y_numeric=True, ensure_min_samples=2,
+            dtype=np.float64,
+        )
+        return X, check_velocity_shape(X, y)
 
     @staticmethod
     def _validate_sample_weight(sample_weight, n_samples):

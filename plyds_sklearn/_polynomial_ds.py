@@ -1,93 +1,17 @@
 """PolynomialDSRegressor: a polynomial velocity field with a Lyapunov proof."""
 
-import warnings
-from dataclasses import dataclass
-from numbers import Integral, Real
-
-import numpy as np
-from sklearn.base import BaseEstimator, RegressorMixin
-from sklearn.exceptions import ConvergenceWarning
-
-from ._base import DynamicalSystemMixin
 from ._core._certified_fit import fit_certified_field
 from ._core._conic import check_solver
 from ._core._demonstrations import covered_demonstrations
-from ._core._lyapunov import lyapunov_gradients, lyapunov_values
-from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
 from ._core._smoothness import default_smoothing
-from ._core._sos import default_degrees, unverified_certificate
-from ._core._tube import default_lead_in, prior_samples
-from .exceptions import CertificateError
-from .utils._sklearn import Interval, StrOptions, _fit_context, check_is_fitted
+from ._core._sos import default_degrees
+from ._polynomial_base import PolynomialLyapunov, _BasePolynomialDS
+from .utils._sklearn import StrOptions, _fit_context
 
 __all__ = ["PolynomialDSRegressor", "PolynomialLyapunov"]
 
 
-# a coordinate that barely moves is scaled as if it spanned this fraction of
-# the largest one, not blown up
-_MIN_AXIS_RATIO = 1e-2
-# version of the layout of to_dict(); from_dict reads only this one
-_EXPORT_FORMAT_VERSION = 1
-
-
-@dataclass(frozen=True)
-class PolynomialLyapunov:
-    """A polynomial Lyapunov function ``V(z) = m(z)^T Q m(z)``.
-
-    Attributes
-    ----------
-    gram : ndarray of shape (n_basis, n_basis)
-        ``Q``, symmetric positive definite, ``trace(Q) = 1``.
-    exponents : ndarray of shape (n_basis, n_dims)
-        Monomial basis ``m`` (degrees ``1..beta``) in normalised coordinates.
-    path : str
-        How ``Q`` was found: ``"quadratic"`` (fixed or fallback),
-        ``"data (beta=k)"`` (the data V-step of degree ``2k``, lifted to
-        ``beta``), with ``"+refined"`` when alternating margin V-steps and
-        f-steps lowered the loss further.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from plyds_sklearn import PolynomialLyapunov
-    >>> V = PolynomialLyapunov(gram=np.eye(2) / 2, exponents=np.eye(2, dtype=int),
-    ...                        path="quadratic")
-    >>> V(np.array([[2.0, 0.0]])), V.gradient(np.array([[2.0, 0.0]]))
-    (array([2.]), array([[2., 0.]]))
-    """
-
-    gram: np.ndarray
-    exponents: np.ndarray
-    path: str
-
-    def __call__(self, Z):
-        """``V`` at normalised positions.
-
-        Parameters
-        ----------
-        Z : ndarray of shape (n_points, n_dims)
-
-        Returns
-        -------
-        V : ndarray of shape (n_points,)
-        """
-        return lyapunov_values(Z, self.exponents, self.gram)
-
-    def gradient(self, Z):
-        """``grad V`` at normalised positions.
-
-        Parameters
-        ----------
-        Z : ndarray of shape (n_points, n_dims)
-
-        Returns
-        -------
-        grad : ndarray of shape (n_points, n_dims)
-        """
-        return lyapunov_gradients(Z, self.exponents, self.gram)
-
-
-class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
+class PolynomialDSRegressor(_BasePolynomialDS):
     """Polynomial dynamical system with a certificate of global stability.
 
     Learns a velocity field ``xdot = f(x)`` from demonstrated positions and
@@ -203,7 +127,8 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     Attributes
     ----------
     coef_ : ndarray of shape (n_monomials, n_dims)
-        Coefficients of ``f`` in normalised coordinates:
+        Coefficients of ``f`` in the per-axis normalised coordinates (each
+        axis scaled by its own extent, ``axis_scale_``):
         ``zdot_i = sum_k coef_[k, i] * z^field_exponents_[k]`` with
         ``z = (x - attractor_) / axis_scale_`` and ``zdot = xdot / axis_scale_``
         (per axis).
@@ -240,6 +165,8 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         One record per convex solve: step, solver status, whether Clarabel
         had to retry with more regularisation, times, whether the resulting
         pair verified and its loss.
+    n_iter_ : int
+        Rounds of alternating refinement run (at most ``max_iter``).
     n_features_in_ : int
         Number of coordinates (dimensions) of the positions.
     feature_names_in_ : ndarray of shape (``n_features_in_``,)
@@ -272,7 +199,7 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     ``on_uncertified``).
 
     The margin on ``G`` is ``eps`` on the linear monomials (hence the bound
-    above) and ``1e-4 * eps`` on the others, so ``G`` is positive definite
+    above) and ``1e-2 * eps`` on the others, so ``G`` is positive definite
     with room for solver error without forcing a fast decrease far away.
 
     The problem is bilinear in ``(V, f)``. With ``lyapunov="learned"``, ``fit``
@@ -324,24 +251,13 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     array([[-0.5,  0. ]])
     """
 
+
     _parameter_constraints = {
-        "alpha": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"})],
-        "beta": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"})],
-        "lyapunov": [StrOptions({"learned", "quadratic"})],
-        "attractor": ["array-like", StrOptions({"auto"}), None],
-        "lambda1": [Interval(Real, 0, None, closed="left")],
-        "lambda2": [Interval(Real, 0, None, closed="left")],
-        "smoothing": [Interval(Real, 0, None, closed="left"), StrOptions({"auto"})],
-        "tube_width": [Interval(Real, 0, 0.5, closed="left")],
-        "tube_gain": [Interval(Real, 0, None, closed="left")],
-        "lead_in": [Interval(Real, 0, 0.5, closed="both"), StrOptions({"auto"})],
-        "trim_start": [Interval(Real, 0, 1, closed="left")],
-        "eps": [Interval(Real, 0, None, closed="neither")],
-        "max_iter": [Interval(Integral, 0, None, closed="left")],
-        "tol": [Interval(Real, 0, None, closed="left")],
-        "solver": [str],
-        "solver_options": [dict, None],
-        "on_uncertified": [StrOptions({"raise", "warn"})],
+        **_BasePolynomialDS._parameter_constraints,
+        **_BasePolynomialDS._grid_constraints,
+        "alpha": _BasePolynomialDS._grid_constraints["alpha"] + [StrOptions({"auto"})],
+        "beta": _BasePolynomialDS._grid_constraints["beta"] + [StrOptions({"auto"})],
+        "smoothing": _BasePolynomialDS._grid_constraints["smoothing"] + [StrOptions({"auto"})],
     }
 
     def __init__(
@@ -427,350 +343,10 @@ class PolynomialDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         smoothing = (default_smoothing(covered_demonstrations(demos[0] * self._axis_ratio(),
                                                               demos[3]))
                      if self.smoothing == "auto" else self.smoothing)
-        Z, Zdot, weights = self._training_data(*demos)
+        Z, Zdot, weights = self._training_data(
+            *demos, tube_width=self.tube_width, lead_in=self.lead_in,
+            trim_start=self.trim_start)
         result = fit_certified_field(
-            Z, Zdot, sample_weight=weights,
-            **self._core_options(alpha, beta, smoothing),
-        )
+            Z, Zdot, sample_weight=weights, **self._fit_options(alpha, beta, smoothing))
         return self._store_fit(result, smoothing, demos)
 
-    def _training_data(self, Z, Zdot, weights, demos, tube_width=None, trim_start=None,
-                       lead_in=None):
-        """The demonstrations, start-trimmed, with their lead-in and corrective
-        samples (per-axis coordinates; :func:`~._core._tube.prior_samples`);
-        the prior settings default to the estimator's."""
-        ratio = self._axis_ratio()
-        width = self.tube_width if tube_width is None else tube_width
-        length = self.lead_in if lead_in is None else lead_in
-        if isinstance(length, str):  # "auto"
-            length = default_lead_in(Z.shape[1])
-        # the priors act in the user's geometry (isotropic coordinates), the
-        # trim's threshold on speeds per axis extent (tune_trim_start.md)
-        X, V, w = prior_samples(
-            Z * ratio, Zdot * ratio, weights, demos,
-            trim_start=self.trim_start if trim_start is None else trim_start,
-            lead_in=length, tube_width=width, tube_gain=self.tube_gain,
-            axis_extent=ratio,
-        )
-        return X / ratio, V / ratio, w
-
-    def _normalise(self, X, y, sample_weight, groups=None):
-        """Validate, set the normalisation attributes; return per-axis
-        ``(Z, Zdot, w, demos)``, the rows in a canonical order: the
-        demonstrations sorted by their first sample, each in time order (so
-        that no order of the rows changes the fit)."""
-        Z, Zdot, weights, demos = self._validate_demonstrations(X, y, sample_weight, groups)
-        first = np.array([np.concatenate([Z[demo[0]], Zdot[demo[0]]]) for demo in demos])
-        demos = [demos[k] for k in np.lexsort(first.T[::-1])]
-        order = np.concatenate(demos)
-        Z, Zdot, weights = Z[order], Zdot[order], weights[order]
-        bounds = np.cumsum([0] + [len(demo) for demo in demos])
-        demos = [np.arange(start, stop) for start, stop in zip(bounds[:-1], bounds[1:])]
-        # z of the mixin is isotropic; refine it per axis (see axis_scale_)
-        axis_ratio = np.maximum(np.max(np.abs(Z), axis=0), _MIN_AXIS_RATIO)
-        self.axis_scale_ = self.scale_ * axis_ratio
-        return Z / axis_ratio, Zdot / axis_ratio, weights, demos
-
-    def _check_margin(self, beta):
-        beta = 1 if self.lyapunov == "quadratic" else beta
-        n_basis = monomial_exponents(self.n_features_in_, 1, beta).shape[0]
-        if self.eps * n_basis >= 1:
-            raise ValueError(
-                f"eps={self.eps} is too large for a Lyapunov basis of {n_basis} "
-                f"monomials (Q has trace 1 and Q >= eps I): use eps < {1 / n_basis:.3g}."
-            )
-
-    def _core_options(self, alpha, beta, smoothing):
-        # keyword arguments of fit_certified_field shared by fit and the CV search
-        return dict(
-            alpha=alpha, beta=beta, lyapunov=self.lyapunov, eps=self.eps,
-            lambda1=self.lambda1, lambda2=self.lambda2, smoothing=smoothing,
-            max_iter=self.max_iter, tol=self.tol, solver=self.solver,
-            solver_options=self.solver_options, output_scale=self._axis_ratio(),
-        )
-
-    def _store_fit(self, result, smoothing, demos):
-        """Set the fitted attributes from a :class:`CertifiedField` (``demos``:
-        the per-axis ``(Z, Zdot, weights)`` of the demonstrations alone); raise
-        or warn as ``on_uncertified`` says when it did not verify."""
-        self.smoothing_ = float(smoothing)
-        self.alpha_, self.beta_ = result.structure.alpha, result.structure.beta
-        self.coef_ = result.coef
-        self.field_exponents_ = result.structure.field_exponents
-        self.lyapunov_ = PolynomialLyapunov(
-            gram=result.lyapunov_gram,
-            exponents=result.structure.lyapunov_exponents,
-            path=result.lyapunov_path,
-        )
-        self.certificate_ = result.certificate
-        Z, Zdot, weights = demos[:3]
-        residual = (self._field(Z) - Zdot) * self._axis_ratio()
-        self.training_loss_ = 0.5 * float(weights @ np.sum(residual**2, axis=1)) * self.scale_**2
-        self.fit_history_ = result.history
-        alpha, beta = result.structure.alpha, result.structure.beta
-        if not result.certificate.verified:
-            message = (
-                f"could not certify stability for alpha={alpha}, "
-                f"beta={beta}: {result.certificate.message}. Try a smaller "
-                "alpha, beta=1 or a larger eps."
-            )
-            if self.on_uncertified == "raise":
-                raise CertificateError(message)
-            warnings.warn(message, UserWarning, stacklevel=3)
-        elif self.lyapunov == "learned" and result.lyapunov_path.startswith("quadratic"):
-            warnings.warn(
-                f"the Lyapunov functions learned from the data left no certifiable "
-                f"field for alpha={alpha}, beta={beta}; fitted from the "
-                "quadratic one with alternating refinement instead "
-                f"(lyapunov_.path == {result.lyapunov_path!r}). The certificate is "
-                "verified.",
-                ConvergenceWarning,
-                stacklevel=3,
-            )
-        return self
-
-    def _axis_ratio(self):
-        return self.axis_scale_ / self.scale_
-
-    def _field(self, U):
-        # the field in the per-axis coordinates of coef_; the monomials come
-        # monomial-major (.T undoes the view), the product with coef_ is then
-        # contiguous: a third faster in a rollout's thousands of calls
-        features = evaluate_monomials(U, self.field_exponents_).T
-        return (self.coef_.T @ features).T
-
-    def _normalised_velocity(self, Z):
-        ratio = self._axis_ratio()
-        return self._field(Z / ratio) * ratio
-
-    def _rollout_frame(self):
-        # integrate in the per-axis coordinates of coef_ (x = attractor + axis_scale * u),
-        # which spares two conversions per evaluation; a subclass that redefines
-        # the field gets the generic frame
-        if type(self)._normalised_velocity is not PolynomialDSRegressor._normalised_velocity:
-            return super()._rollout_frame()
-        return self.attractor_, self.axis_scale_, self._field
-
-    def _axis_coordinates(self, X):
-        return self._validate_positions(X) / self._axis_ratio()
-
-    def to_dict(self):
-        """The fitted model as plain numbers and lists (JSON-serialisable).
-
-        Everything a numpy-only controller needs to evaluate ``f`` and ``V``
-        and to re-check the certificate, with no import of this package. In
-        the user's units, with ``z = (x - attractor) / axis_scale``:
-
-        - ``xdot = axis_scale * (prod_j z_j ** field_exponents[k, j]) @ coef``
-          (a sum over the monomials ``k``; one column of ``coef`` per axis);
-        - ``V = m^T lyapunov_gram m`` with ``m_k = prod_j z_j ** lyapunov_exponents[k, j]``;
-        - the certificate: ``-(grad_z V . f(z)) = w^T decrease_gram w`` with
-          ``w`` the monomials ``gram_exponents``, coefficient by coefficient,
-          ``lyapunov_gram`` and ``decrease_gram`` positive definite.
-
-        Returns
-        -------
-        data : dict
-            Keys ``format``, ``format_version``, ``package_version``,
-            ``params`` (the constructor's, JSON-safe ones), ``attractor``,
-            ``scale``, ``axis_scale``, ``max_demo_speed``, ``field_exponents``,
-            ``coef``, ``lyapunov_exponents``, ``lyapunov_gram``,
-            ``lyapunov_path``, ``gram_exponents``, ``decrease_gram``, ``eps``,
-            ``smoothing``, ``training_loss``.
-
-        See Also
-        --------
-        from_dict : The inverse; it re-checks the certificate.
-
-        Examples
-        --------
-        >>> import json
-        >>> import numpy as np
-        >>> from plyds_sklearn import PolynomialDSRegressor
-        >>> from plyds_sklearn.datasets import load_lasa
-        >>> sine = load_lasa("Sine")
-        >>> model = PolynomialDSRegressor(alpha=2, beta=1).fit(sine.data, sine.target)
-        >>> data = json.loads(json.dumps(model.to_dict()))
-        >>> # a numpy-only controller
-        >>> x = sine.data[:3]
-        >>> z = (x - data["attractor"]) / data["axis_scale"]
-        >>> monomials = np.prod(z[:, None, :] ** np.array(data["field_exponents"]), axis=2)
-        >>> xdot = data["axis_scale"] * (monomials @ np.array(data["coef"]))
-        >>> bool(np.allclose(xdot, model.predict(x)))
-        True
-        >>> PolynomialDSRegressor.from_dict(data).certificate_.verified
-        True
-        """
-        check_is_fitted(self)
-        from . import __version__
-
-        params = {key: value for key, value in self.get_params(deep=False).items()
-                  if value is None or isinstance(value, (bool, int, float, str))}
-        if self.attractor is not None and not isinstance(self.attractor, str):
-            params["attractor"] = np.asarray(self.attractor, dtype=float).tolist()
-        cert = self.certificate_
-        return {
-            "format": "plyds-sklearn PolynomialDSRegressor",
-            "format_version": _EXPORT_FORMAT_VERSION,
-            "package_version": __version__,
-            "params": params,
-            "attractor": self.attractor_.tolist(),
-            "scale": float(self.scale_),
-            "axis_scale": self.axis_scale_.tolist(),
-            "max_demo_speed": float(self.max_demo_speed_),
-            "field_exponents": self.field_exponents_.tolist(),
-            "coef": self.coef_.tolist(),
-            "lyapunov_exponents": self.lyapunov_.exponents.tolist(),
-            "lyapunov_gram": self.lyapunov_.gram.tolist(),
-            "lyapunov_path": self.lyapunov_.path,
-            "gram_exponents": np.asarray(cert.gram_exponents).tolist(),
-            "decrease_gram": np.asarray(cert.gram).tolist(),
-            "eps": float(cert.eps),
-            "smoothing": float(self.smoothing_),
-            "training_loss": float(self.training_loss_),
-        }
-
-    @classmethod
-    def from_dict(cls, data):
-        """A fitted model from :meth:`to_dict`'s output, its certificate re-checked.
-
-        Parameters
-        ----------
-        data : dict
-            As returned by :meth:`to_dict` (possibly through JSON).
-
-        Returns
-        -------
-        model : PolynomialDSRegressor
-            Fitted; ``certificate_`` is computed anew by
-            :func:`~plyds_sklearn.verify_certificate`.
-
-        Raises
-        ------
-        ValueError
-            ``data`` is not such a dict, or of a format version this package
-            does not read.
-        CertificateError
-            The certificate of the model described does not verify.
-        """
-        from ._verify import verify_certificate
-
-        if not isinstance(data, dict) or data.get("format") != (
-                "plyds-sklearn PolynomialDSRegressor"):
-            raise ValueError("data is not a PolynomialDSRegressor exported by to_dict().")
-        if data.get("format_version") != _EXPORT_FORMAT_VERSION:
-            raise ValueError(
-                f"data has export format version {data.get('format_version')!r} (written "
-                f"by plyds-sklearn {data.get('package_version')}); this version reads "
-                f"format {_EXPORT_FORMAT_VERSION}: export it again with the version "
-                "that wrote it, or refit."
-            )
-        model = cls(**{key: value for key, value in data["params"].items()
-                       if key in cls().get_params()})
-        model.attractor_ = np.asarray(data["attractor"], dtype=float)
-        model.scale_ = float(data["scale"])
-        model.axis_scale_ = np.asarray(data["axis_scale"], dtype=float)
-        model.max_demo_speed_ = float(data["max_demo_speed"])
-        model.n_features_in_ = len(model.attractor_)
-        model.field_exponents_ = np.asarray(data["field_exponents"], dtype=int)
-        model.coef_ = np.asarray(data["coef"], dtype=float)
-        model.lyapunov_ = PolynomialLyapunov(
-            gram=np.asarray(data["lyapunov_gram"], dtype=float),
-            exponents=np.asarray(data["lyapunov_exponents"], dtype=int),
-            path=str(data["lyapunov_path"]),
-        )
-        model.alpha_ = int(model.field_exponents_.sum(axis=1).max()) // 2
-        model.beta_ = int(model.lyapunov_.exponents.sum(axis=1).max())
-        model.smoothing_ = float(data["smoothing"])
-        model.training_loss_ = float(data["training_loss"])
-        model.fit_history_ = []
-        # the exported G, checked (not trusted) by verify_certificate
-        model.certificate_ = unverified_certificate(
-            "not yet verified", gram=data["decrease_gram"],
-            gram_exponents=data["gram_exponents"], eps=data["eps"])
-        model.certificate_ = verify_certificate(model)
-        if not model.certificate_.verified:
-            raise CertificateError(
-                f"the exported model's certificate does not verify: "
-                f"{model.certificate_.message}"
-            )
-        return model
-
-    def lyapunov_value(self, X):
-        """The Lyapunov function ``V`` at positions ``X`` (units of ``X``).
-
-        ``V(x) = m(z)^T Q m(z)`` with ``z = (x - attractor_) / axis_scale_``;
-        it is zero at the attractor and positive elsewhere.
-
-        Parameters
-        ----------
-        X : array-like of shape (n_samples, n_dims)
-            Positions, in the units of the training data.
-
-        Returns
-        -------
-        V : ndarray of shape (n_samples,)
-        """
-        U = self._axis_coordinates(X)  # checks the fit first
-        return self.lyapunov_(U)
-
-    def lyapunov_derivative(self, X):
-        """Time derivative of ``V`` along the learned field at positions ``X``.
-
-        ``Vdot(x) = grad_z V(z) . f(z)`` (per unit of the training data's
-        time); the certificate proves it negative away from the attractor.
-
-        Parameters
-        ----------
-        X : array-like of shape (n_samples, n_dims)
-            Positions, in the units of the training data.
-
-        Returns
-        -------
-        Vdot : ndarray of shape (n_samples,)
-        """
-        U = self._axis_coordinates(X)
-        return np.sum(self.lyapunov_.gradient(U) * self._field(U), axis=1)
-
-    def equations(self, *, precision=4):
-        """The learned field and Lyapunov function as readable formulas.
-
-        Parameters
-        ----------
-        precision : int, default=4
-            Significant digits of the coefficients.
-
-        Returns
-        -------
-        text : str
-            One line for the normalisation, one per component of ``f`` and
-            one for ``V``.
-        """
-        check_is_fitted(self)
-        n_dims = self.n_features_in_
-        names = [f"z{i}" for i in range(n_dims)]
-        raw = getattr(self, "feature_names_in_", [f"x{i}" for i in range(n_dims)])
-        lines = [
-            f"{z} = ({x} - {a:.{precision}g}) / {s:.{precision}g}"
-            for z, x, a, s in zip(names, raw, self.attractor_, self.axis_scale_)
-        ]
-        for i, name in enumerate(names):
-            poly = format_polynomial(
-                self.field_exponents_, self.coef_[:, i], names, precision=precision
-            )
-            lines.append(f"d{name}/dt = {poly}")
-        expanded = _expand_gram(self.lyapunov_.exponents, self.lyapunov_.gram)
-        lines.append(
-            "V = " + format_polynomial(*expanded, names, precision=precision)
-        )
-        return "\n".join(lines)
-
-
-def _expand_gram(exponents, gram):
-    # m^T Q m as (exponents, coefficients), like monomials merged
-    pairs = exponents[:, None, :] + exponents[None, :, :]
-    flat = pairs.reshape(-1, exponents.shape[1])
-    unique, inverse = np.unique(flat, axis=0, return_inverse=True)
-    coef = np.bincount(inverse.ravel(), weights=gram.ravel(), minlength=len(unique))
-    order = np.lexsort((-unique.T[::-1]).tolist() + [unique.sum(axis=1)])
-    return unique[order], coef[order]

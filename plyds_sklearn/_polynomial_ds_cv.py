@@ -1,7 +1,7 @@
 """PolynomialDSRegressorCV: degrees and smoothing chosen over held-out demonstrations."""
 
 import warnings
-from numbers import Integral, Real
+from numbers import Integral
 from time import perf_counter
 
 import numpy as np
@@ -11,6 +11,7 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import check_scoring
 
 from ._core._certified_fit import (
+    SearchCache,
     constraint_cost,
     data_lyapunov_starts,
     field_loss,
@@ -28,14 +29,20 @@ from ._core._folds import (
 )
 from ._core._polynomial import evaluate_monomials, monomial_exponents
 from ._core._rollout import default_max_speed, held_out_rollout_errors
-from ._base import check_velocity_shape
 from ._polynomial_ds import PolynomialDSRegressor
 from ._core._smoothness import curvature_factor, smoothing_box
-from ._core._sos import default_degrees
+from ._core._sos import default_degrees, unverified_certificate
 from ._core._tube import default_lead_in
+from ._polynomial_base import _BasePolynomialDS
 from .exceptions import CertificateError, DemonstrationWarning
 from .metrics import make_rollout_scorer, paper_mse_scorer, sample_interval
-from .utils._sklearn import Interval, StrOptions, _fit_context, validate_data
+from .utils._sklearn import (
+    Interval,
+    InvalidParameterError,
+    StrOptions,
+    _fit_context,
+    validate_parameter_constraints,
+)
 
 __all__ = ["PolynomialDSRegressorCV"]
 
@@ -44,8 +51,7 @@ GRID_KEYS = ("alpha", "beta", "tube_width", "lead_in", "trim_start", "smoothing"
 # what the candidates of one fold share: the training data with its priors
 PRIOR_KEYS = ("tube_width", "lead_in", "trim_start")
 # with fold_fits="auto", beyond this constraint_cost of the refit the folds are
-# fitted certified (on the tuning data the certificate raised the objective by
-# 0.3-8% on 14 motions and by 13-170% on the other four: tune_cv_folds.md)
+# fitted certified (benchmarks/results/tuning/tune_cv_folds.md)
 BINDING_COST = 0.1
 # the normalisation a fold's candidates share (set by _normalise)
 _NORMALISATION = ("n_features_in_", "attractor_", "scale_", "max_demo_speed_", "axis_scale_")
@@ -109,15 +115,21 @@ def _fit_candidate(model, params, data, demos, certified):
                           output_scale=model._axis_ratio(), smoothing=params["smoothing"],
                           features=data.features, factored_samples=data.factored_samples,
                           curvature=data.curvature.get(params["alpha"]))
-        model.coef_, model.field_exponents_ = unconstrained_coefficients(loss), exponents
+        # a complete model for the scorer, which says it proves nothing
+        model._set_field(
+            unconstrained_coefficients(loss), exponents, alpha=params["alpha"],
+            beta=params["beta"], lyapunov=None,
+            certificate=unverified_certificate(
+                "a fold's field fitted without the decrease condition, to be scored"),
+            smoothing=params["smoothing"], history=[], demos=demos)
         return None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         result = fit_certified_field(
-            data.Z, data.Zdot, sample_weight=data.weights, features=data.features,
-            factored_samples=data.factored_samples,
-            lyapunov_starts=data.starts.get(params["beta"]),
-            **model._core_options(params["alpha"], params["beta"], params["smoothing"]),
+            data.Z, data.Zdot, sample_weight=data.weights,
+            cache=SearchCache(features=data.features, factored_samples=data.factored_samples,
+                              lyapunov_starts=data.starts.get(params["beta"])),
+            **model._fit_options(params["alpha"], params["beta"], params["smoothing"]),
         )
         model._store_fit(result, params["smoothing"], demos)
     return bool(result.certificate.verified)
@@ -139,7 +151,7 @@ def _fold_scores(base, candidates, X, y, sample_weight, labels, train, test, sco
     normalised = clone(base)
     with warnings.catch_warnings():  # the refit on all the data warns once
         warnings.simplefilter("ignore", DemonstrationWarning)
-        demos = normalised._normalise(X_train, y_train, sw, fold_groups)
+        demos = normalised._normalise(X_train, y_train, sw, fold_groups, validated=True)
     shared_time = (perf_counter() - start) / len(candidates)
     scores, times, verified, models = [], [], [], []
     shared = {}
@@ -177,7 +189,7 @@ def _fold_rollout_errors(models, X, y, labels, *, horizon):
         max_speed=default_max_speed(first.max_demo_speed_), horizon=horizon)
 
 
-class PolynomialDSRegressorCV(PolynomialDSRegressor):
+class PolynomialDSRegressorCV(_BasePolynomialDS):
     """Certified polynomial field with degree and smoothing chosen by cross-validation.
 
     Like :class:`~sklearn.linear_model.RidgeCV` for
@@ -310,7 +322,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         Number of folds.
     single_demonstration_ : bool
         True when the folds were segments of one demonstration.
-    coef_, field_exponents_, lyapunov_, certificate_, attractor_, scale_, axis_scale_, max_demo_speed_, training_loss_, fit_history_, n_features_in_
+    coef_, field_exponents_, lyapunov_, certificate_, attractor_, scale_, axis_scale_, max_demo_speed_, training_loss_, fit_history_, n_iter_, n_features_in_
         Of the refit, as in :class:`PolynomialDSRegressor`.
 
     See Also
@@ -320,11 +332,11 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     Notes
     -----
     ``groups`` are the demonstration labels. Without them the demonstrations
-    are found in ``X`` by the jump from one's last sample to the next one's
-    first (:func:`~plyds_sklearn.metrics.split_demonstrations`). A single
-    demonstration is cut into ``n_blocks`` contiguous segments of equal
-    length and each fold holds one out, so the score measures how well a
-    field bridges a stretch of the motion it has not seen.
+    are found in ``X``
+    (:func:`~plyds_sklearn._core._demonstrations.recover_demonstrations`). A
+    single demonstration is cut into ``n_blocks`` contiguous segments of
+    equal length and each fold holds one out, so the score measures how well
+    a field bridges a stretch of the motion it has not seen.
 
     **Prior settings.** With a velocity scoring (the default), more than
     one prior setting in the grid and several demonstrations, each
@@ -337,48 +349,40 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     standard error of the fold-by-fold difference (the one-standard-error
     rule, :func:`~plyds_sklearn._core._folds.rank_prior_settings`); within the
     chosen setting the best-scored candidate is refitted. Velocities choose
-    the degrees and the smoothing, rollouts the priors: on LASA the tube and
-    the lead-in are what make rollouts from new starts follow the motion,
-    while the held-out velocities favour leaving them out (scored by
-    velocities alone, a grid that could switch them off gave rollouts of
-    relative DTW 1.40 of LPV-DS's against 0.71), and a difference within
-    the folds' noise keeps them (without the rule the paper protocol's
-    rollouts were 8% worse: on a split of CShape no tube scored 0.0125
-    against 0.0133 in the folds, and its held-out rollouts 0.056 against
-    0.013). The margin was chosen on the LASA tuning motions and on
-    trajectories of known fields from other seeds than the benchmark's
-    (``benchmarks/results/tune_prior_margin.md``). With a single
-    demonstration only the default priors' candidates are searched (when
-    the grid has them): the held-out segments start on the demonstration
-    itself, and their rollouts cannot see what the priors do beside and
-    behind it (on the tuning motions, letting them choose made the
-    rollouts worse at every margin, relative DTW 0.68 of LPV-DS's to
-    0.78-0.87). With ``scoring="rollout"`` or ``"rollout_mse"`` every
-    candidate is ranked by its rollouts already. When ``fold_fits="auto"``
-    turns to certified fold fits, the second search keeps the prior setting
-    the first one chose and refits only its candidates.
+    the degrees and the smoothing, rollouts the priors: the tube and the
+    lead-in act *beside and behind* the demonstrations, where held-out
+    velocities do not look, and a difference within the folds' noise keeps
+    the defaults. With a single demonstration only the default priors'
+    candidates are searched (when the grid has them): the held-out segments
+    start on the demonstration itself, and their rollouts cannot see what
+    the priors do beside and behind it. With ``scoring="rollout"`` or
+    ``"rollout_mse"`` every candidate is ranked by its rollouts already.
+    When ``fold_fits="auto"`` turns to certified fold fits, the second
+    search keeps the prior setting the first one chose and refits only its
+    candidates. The Theory page of the documentation gives the argument;
+    the measurements behind the margin are in
+    ``benchmarks/results/tuning/tune_prior_margin.md``.
 
     What the candidates of a fold share is computed once per fold and prior
     setting (tube width, lead-in, start trim): the training data with its
     priors, the monomial
     features of the highest degree (lower degrees are its first columns) and
     the data V-steps of each ``beta``, which depend on neither the degree of
-    ``f`` nor the smoothing. Every candidate starts from those same two
-    V-steps, so the candidates are compared on equal terms.
+    ``f`` nor the smoothing
+    (:class:`~plyds_sklearn._core._certified_fit.SearchCache`). Every
+    candidate starts from those same two V-steps, so the candidates are
+    compared on equal terms.
 
     With unconstrained fold fits a fold's candidate is the minimiser of the
     certified fit's objective without the decrease condition
-    (:func:`~plyds_sklearn._core._certified_fit.unconstrained_coefficients`). Where the
-    condition does not bind the two fields coincide, and the search ranks the
-    candidates as certified fold fits would at a fraction of the cost; where
-    it binds, the unconstrained fields are more flexible than any certified
-    one and favour weak smoothing, so ``fold_fits="auto"`` then fits the
-    folds certified. On the 72 three-demonstration tuning folds of
-    ``benchmarks/tune_cv_folds.py`` the refit's ``constraint_cost_`` was
-    0.003-0.08 on 14 motions and 0.13-1.7 on the other four; the refits'
-    held-out velocity MSE was 0.509 of LPV-DS's with ``"auto"``, 0.510 with
-    unconstrained and 0.513 with certified fold fits
-    (``benchmarks/results/tune_cv_folds.md``).
+    (:func:`~plyds_sklearn._core._certified_fit.unconstrained_coefficients`;
+    the scorer receives a complete model whose ``certificate_`` says it is
+    not certified). Where the condition does not bind the two fields
+    coincide, and the search ranks the candidates as certified fold fits
+    would at a fraction of the cost; where it binds, the unconstrained
+    fields are more flexible than any certified one and favour weak
+    smoothing, so ``fold_fits="auto"`` then fits the folds certified
+    (measured in ``benchmarks/results/tuning/tune_cv_folds.md``).
 
     Examples
     --------
@@ -396,8 +400,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
     """
 
     _parameter_constraints = {
-        **{key: value for key, value in PolynomialDSRegressor._parameter_constraints.items()
-           if key not in GRID_KEYS},
+        **_BasePolynomialDS._parameter_constraints,
         "alphas": ["array-like", StrOptions({"auto"})],
         "smoothings": ["array-like"],
         "betas": ["array-like", StrOptions({"auto"})],
@@ -461,49 +464,35 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         self.on_uncertified = on_uncertified
 
     def _grid(self, n_dims):
+        """The candidates: every combination of the grids' values, each value
+        checked against the constraint of its parameter of
+        :class:`PolynomialDSRegressor`."""
         auto_alpha, auto_beta = default_degrees(n_dims)
-
-        def values(name, kind, low, auto=None, below=np.inf):
+        auto = {"alphas": [auto_alpha], "betas": [auto_beta]}
+        grids = {}
+        for name, single in (("alphas", "alpha"), ("betas", "beta"),
+                             ("tube_widths", "tube_width"), ("lead_ins", "lead_in"),
+                             ("trim_starts", "trim_start"), ("smoothings", "smoothing")):
             given = getattr(self, name)
-            if isinstance(given, str) and given == "auto" and auto is not None:
-                return auto
-            array = np.asarray(given).ravel()
-            ok = array.size and all(isinstance(v, kind) and low <= v < below
-                                    for v in array.tolist())
-            if not ok:
-                kind_name = "real" if kind is Real else kind.__name__
-                bound = f" and < {below}" if np.isfinite(below) else ""
-                raise ValueError(
-                    f"{name} must be a non-empty list of {kind_name} values >= {low}"
-                    f"{bound}{' or auto' if auto is not None else ''}; got {given!r}."
-                )
-            return array.tolist()
-
-        alphas = values("alphas", Integral, 1, [auto_alpha])
-        return _candidates(alphas, values("betas", Integral, 1, [auto_beta]),
-                           values("tube_widths", Real, 0, below=0.5),
-                           self._lead_ins(n_dims),
-                           values("trim_starts", Real, 0, below=1.0),
-                           values("smoothings", Real, 0))
-
-    def _lead_ins(self, n_dims):
-        # each "auto" (the dimension's default length) or a fraction in [0, 0.5]
-        given = [self.lead_ins] if isinstance(self.lead_ins, str) else list(
-            np.ravel(np.asarray(self.lead_ins, dtype=object)))
-        lengths = []
-        for value in given:
-            if isinstance(value, str) and value == "auto":
-                lengths.append(default_lead_in(n_dims))
-            elif isinstance(value, Real) and not isinstance(value, bool) and 0 <= value <= 0.5:
-                lengths.append(float(value))
+            if isinstance(given, str):
+                values = auto[name] if given == "auto" and name in auto else [given]
             else:
-                raise ValueError(
-                    "lead_ins must be a non-empty list of real values in [0, 0.5] or "
-                    f"'auto'; got {self.lead_ins!r}."
-                )
-        if not lengths:
-            raise ValueError(f"lead_ins must not be empty; got {self.lead_ins!r}.")
-        return lengths
+                values = np.ravel(np.asarray(given, dtype=object)).tolist()
+            if not values:
+                raise ValueError(f"{name} must be a non-empty list; got {given!r}.")
+            for value in values:
+                try:
+                    validate_parameter_constraints(
+                        {single: _BasePolynomialDS._grid_constraints[single]},
+                        {single: value}, caller_name=type(self).__name__)
+                except InvalidParameterError as error:
+                    raise ValueError(
+                        f"{name} must be a list of values each valid as {single}: "
+                        f"{error}") from None
+            grids[name] = [default_lead_in(n_dims) if isinstance(v, str) else v
+                           for v in values]
+        return _candidates(grids["alphas"], grids["betas"], grids["tube_widths"],
+                           grids["lead_ins"], grids["trim_starts"], grids["smoothings"])
 
     def _scorer(self):
         if self.scoring is None:
@@ -522,7 +511,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         return PolynomialDSRegressor(**params)
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y, groups=None, sample_weight=None):
+    def fit(self, X, y, sample_weight=None, groups=None):
         """Choose the hyperparameters by cross-validation, then refit on all data.
 
         Parameters
@@ -531,10 +520,13 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
             Demonstrated positions.
         y : array-like of shape (n_samples, n_dims)
             Demonstrated velocities.
+        sample_weight : array-like of shape (n_samples,), default=None
+            Weights of the samples in every fit's loss.
         groups : array-like of shape (n_samples,), default=None
             Demonstration of each sample; ``None`` finds them in ``X`` (see
-            Notes).
-        sample_weight : array-like of shape (n_samples,), default=None
+            Notes). In a :class:`~sklearn.model_selection.GridSearchCV` or
+            ``cross_validate``, ``set_fit_request(groups=True)`` (with
+            scikit-learn's metadata routing enabled) passes them on.
 
         Returns
         -------
@@ -542,11 +534,8 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
             Fitted with the best hyperparameters, certificate verified.
         """
         check_solver(self.solver, self.solver_options)
-        X, y = validate_data(self, X, y, multi_output=True, y_numeric=True,
-                             ensure_min_samples=2, dtype=np.float64)
-        y = check_velocity_shape(X, y)
+        X, y = self._validate_xy(X, y)
         candidates = self._grid(X.shape[1])
-        self.n_features_in_ = X.shape[1]
         self._check_margin(max(c["beta"] for c in candidates))
         if sample_weight is not None:
             sample_weight = np.asarray(sample_weight, dtype=float)
@@ -556,7 +545,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         if self.single_demonstration_ and self._velocity_scored_settings(candidates):
             # segments of one demonstration start on it: their rollouts cannot
             # tell what the priors do beside and behind it, so the default
-            # priors stay (benchmarks/results/tune_prior_margin.md)
+            # priors stay (benchmarks/results/tuning/tune_prior_margin.md)
             default = [c for c in candidates
                        if _setting(c) == self._default_priors()]
             candidates = default or candidates
@@ -565,7 +554,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
         certified = self._certified_folds()
         self.n_splits_ = len(folds)
         demo_labels = None if self.single_demonstration_ else labels
-        demos = self._normalise(X, y, sample_weight, demo_labels)
+        demos = self._normalise(X, y, sample_weight, demo_labels, validated=True)
         data = (X, y, sample_weight, labels, demo_labels, folds, scorer)
         refits = {}  # candidate (its parameters) -> its fit on all the data
         self.prior_scores_ = []
@@ -682,7 +671,7 @@ class PolynomialDSRegressorCV(PolynomialDSRegressor):
                     *demos, **{name: params[name] for name in PRIOR_KEYS})
                 refits[key] = fit_certified_field(
                     Z, Zdot, sample_weight=weights,
-                    **self._core_options(params["alpha"], params["beta"],
+                    **self._fit_options(params["alpha"], params["beta"],
                                          params["smoothing"]),
                 )
             result = refits[key]

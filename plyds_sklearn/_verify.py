@@ -2,19 +2,20 @@
 
 import numpy as np
 
-from ._mixture import verify_quadratic_certificate
 from ._core._sos import decrease_structure, unverified_certificate
-from ._core._sos import verify_certificate as _verify_sos
+from ._core._sos import check_decrease_certificate
 from .utils._sklearn import check_is_fitted
 
-__all__ = ["verify_certificate"]
+__all__ = ["verify_certificate", "verify_polynomial_certificate"]
 
 
 def _failed(message, exponents):
     return unverified_certificate("not verified: " + message, gram_exponents=exponents)
 
 
-def _verify_polynomial(estimator):
+def verify_polynomial_certificate(estimator):
+    """The check of :func:`verify_certificate` for a fitted polynomial
+    estimator (``field_exponents_``, ``coef_``, ``lyapunov_``, ``certificate_``)."""
     field = np.asarray(estimator.field_exponents_)
     basis = np.asarray(estimator.lyapunov_.exponents)
     n_dims = field.shape[1]
@@ -38,7 +39,7 @@ def _verify_polynomial(estimator):
         return _failed("non-finite coefficients", structure.gram_exponents)
     if not (np.array_equal(Q, Q.T) and np.array_equal(gram, gram.T)):
         return _failed("a Gram matrix is not symmetric", structure.gram_exponents)
-    return _verify_sos(structure, Q, coef, gram, eps=estimator.certificate_.eps)
+    return check_decrease_certificate(structure, Q, coef, gram, eps=estimator.certificate_.eps)
 
 
 def verify_certificate(estimator):
@@ -50,7 +51,7 @@ def verify_certificate(estimator):
     ``G``. The polynomial identity ``-(grad V . f) = w^T G w`` is rebuilt
     coefficient by coefficient from the coefficients, the mismatch is
     projected out of ``G``, and ``Q`` and the repaired ``G`` must be positive
-    definite (:func:`plyds_sklearn._core._sos.verify_certificate`). A model whose
+    definite (:func:`plyds_sklearn._core._sos.check_decrease_certificate`). A model whose
     coefficients were edited afterwards is verified only if the edited field
     is still provably stable with these ``V`` and ``G``. For
     :class:`SEDSRegressor` (``P = I``) and :class:`LPVDSRegressor` (learned
@@ -87,18 +88,12 @@ def verify_certificate(estimator):
     >>> verify_certificate(model).verified
     False
     """
-    from ._polynomial_ds import PolynomialDSRegressor
-    from .baselines import LPVDSRegressor, SEDSRegressor
-
     check_is_fitted(estimator)
-    if isinstance(estimator, PolynomialDSRegressor):
-        return _verify_polynomial(estimator)
-    if isinstance(estimator, SEDSRegressor):
-        return verify_quadratic_certificate(np.eye(estimator.A_.shape[1]), estimator.A_)
-    if isinstance(estimator, LPVDSRegressor):
-        return verify_quadratic_certificate(estimator.lyapunov_matrix_, estimator.A_)
-    raise TypeError(
-        f"{type(estimator).__name__} has no stability certificate to verify; "
-        "certified estimators are PolynomialDSRegressor(CV), SEDSRegressor and "
-        "LPVDSRegressor."
-    )
+    verify = getattr(estimator, "_verify_certificate", None)
+    if verify is None:
+        raise TypeError(
+            f"{type(estimator).__name__} has no stability certificate to verify; "
+            "certified estimators are PolynomialDSRegressor(CV), SEDSRegressor and "
+            "LPVDSRegressor."
+        )
+    return verify()

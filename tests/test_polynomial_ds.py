@@ -294,8 +294,8 @@ def test_unverified_certificate_raises_or_warns(spiral_demos, monkeypatch):
         # hand the real verifier the reversed, unstable field
         return core_verify(structure, Q, -coef, gram, eps=eps)
 
-    core_verify = core.verify_certificate
-    monkeypatch.setattr(core, "verify_certificate", tampered)
+    core_verify = core.check_decrease_certificate
+    monkeypatch.setattr(core, "check_decrease_certificate", tampered)
     X, y, _ = spiral_demos
     with pytest.raises(CertificateError, match="smallest eigenvalue of G"):
         PolynomialDSRegressor(alpha=1).fit(X, y)

@@ -198,7 +198,10 @@ def test_splitter_and_scoring_are_honoured(sine):
     ({"alphas": [0]}, "alphas must be"),
     ({"smoothings": [-1.0]}, "smoothings must be"),
     ({"betas": [1.5]}, "betas must be"),
-    ({"trim_starts": [0.05, 1.0]}, "trim_starts must be .* < 1"),
+    ({"trim_starts": [0.05, 1.0]}, r"trim_starts must be .*trim_start.*\[0(\.0)?, 1(\.0)?\)"),
+    # the same bounds as PolynomialDSRegressor's tube_width and lead_in
+    ({"tube_widths": [0.0, 0.5]}, r"tube_widths must be .*tube_width.*\[0(\.0)?, 0\.5\)"),
+    ({"lead_ins": ["auto", "long"]}, "lead_ins must be .*lead_in"),
 ])
 def test_bad_grids_are_rejected(sine, params, match):
     X, y, _ = sine

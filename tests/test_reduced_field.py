@@ -48,15 +48,15 @@ def test_eliminated_coefficients_give_the_full_programs_optimum(output_scale):
     reduced = fitter.field_step(Q, "reduced")
     fitter.eliminate_coefficients = False
     full = fitter.field_step(Q, "full")
-    for coef, certificate, _, _ in (reduced, full):
-        assert certificate.verified, certificate.message
-    assert_allclose(reduced[3], full[3], rtol=TOL)  # the f-step's objective
+    for candidate in (reduced, full):
+        assert candidate.certificate.verified, candidate.certificate.message
+    assert_allclose(reduced.objective, full.objective, rtol=TOL)  # the f-step's objective
     speed = np.sqrt(np.mean(np.sum(y**2, axis=1)))
     features = fitter.field_loss.features
-    difference = features @ (reduced[0] - full[0])
+    difference = features @ (reduced.coef - full.coef)
     assert np.sqrt(np.mean(np.sum(difference**2, axis=1))) < TOL * speed
     # only the Gram matrix went to the solver
-    assert fitter.history[0]["step"] == "reduced"
+    assert fitter.history[0]["step"] == "f-step (reduced)"
 
 
 def test_fit_with_eliminated_coefficients_matches_the_full_fit(monkeypatch):

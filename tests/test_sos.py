@@ -5,7 +5,7 @@ from numpy.testing import assert_allclose
 from plyds_sklearn._core._conic import triangle_indices
 from plyds_sklearn._core._lyapunov import lyapunov_gradients
 from plyds_sklearn._core._polynomial import evaluate_monomials
-from plyds_sklearn._core._sos import decrease_structure, verify_certificate
+from plyds_sklearn._core._sos import check_decrease_certificate, decrease_structure
 
 
 def _random_spd(n, rng):
@@ -69,7 +69,7 @@ def _linear_pair(A):
 
 def test_valid_certificate_verifies():
     s, Q, C, G = _linear_pair(np.array([[-1.0, 3.0], [-3.0, -2.0]]))
-    cert = verify_certificate(s, Q, C, G, eps=1e-2)
+    cert = check_decrease_certificate(s, Q, C, G, eps=1e-2)
     assert cert.verified, cert.message
     assert_allclose(cert.gram_min_eigenvalue, 1.0)
     assert_allclose(cert.lyapunov_min_eigenvalue, 0.5)
@@ -79,21 +79,21 @@ def test_valid_certificate_verifies():
 def test_solver_mismatch_is_repaired_exactly():
     s, Q, C, G = _linear_pair(np.array([[-1.0, 0.5], [0.0, -2.0]]))
     noisy = G + 1e-7 * np.array([[1.0, -2.0], [-2.0, 3.0]])
-    cert = verify_certificate(s, Q, C, noisy, eps=1e-2)
+    cert = check_decrease_certificate(s, Q, C, noisy, eps=1e-2)
     assert cert.verified and cert.matching_residual > 1e-8
     assert_allclose(cert.gram, G, atol=1e-14)
 
 
 def test_unstable_field_is_rejected():
     s, Q, C, G = _linear_pair(np.array([[0.5, 0.0], [0.0, -1.0]]))
-    cert = verify_certificate(s, Q, C, G, eps=1e-2)
+    cert = check_decrease_certificate(s, Q, C, G, eps=1e-2)
     assert not cert.verified
     assert "eigenvalue of G" in cert.message
 
 
 def test_indefinite_lyapunov_is_rejected():
     s, _, C, G = _linear_pair(-np.eye(2))
-    cert = verify_certificate(s, np.diag([1.0, -0.1]), C, G, eps=1e-2)
+    cert = check_decrease_certificate(s, np.diag([1.0, -0.1]), C, G, eps=1e-2)
     assert not cert.verified
     assert "eigenvalue of Q" in cert.message
 
@@ -103,7 +103,7 @@ def test_unmatched_top_degree_term_is_rejected():
     # produce; dropping it (the published code's bug) would "prove" stability
     s, Q, C, G = _linear_pair(-np.eye(2))
     C[2, 0] = 0.3  # coefficient of z0^2 in f_0
-    cert = verify_certificate(s, Q, C, G, eps=1e-2)
+    cert = check_decrease_certificate(s, Q, C, G, eps=1e-2)
     assert not cert.verified
     assert cert.top_degree_residual == pytest.approx(0.3)
     assert "top-degree" in cert.message

@@ -17,7 +17,7 @@ It alternates convex steps on the bilinear decrease condition:
    the curvature prior and the elastic net) improves. It never increases
    along the way.
 
-Every candidate pair is verified by :func:`~._sos.verify_certificate` after
+Every candidate pair is verified by :func:`~._sos.check_decrease_certificate` after
 its solve, whatever the solver's status, and only verified pairs are kept.
 """
 
@@ -27,7 +27,6 @@ from typing import NamedTuple
 import numpy as np
 from scipy import linalg, sparse
 
-from .._base import rms_speed
 from ._conic import ProgramBuilder, solve_conic, triangle_indices, triangle_to_matrix
 from ._loss_factor import LossFactor, leading_factor, regression_factor
 from ._lyapunov import (
@@ -36,6 +35,7 @@ from ._lyapunov import (
     quadratic_lyapunov_gram,
 )
 from ._polynomial import evaluate_monomials, monomial_exponents
+from ._scales import rms_speed
 from ._reduced_field import (
     eliminate_coefficients,
     prefer_reduced_program,
@@ -45,15 +45,16 @@ from ._smoothness import curvature_factor, smoothing_box
 from ..exceptions import CertificateError
 from ._sos import (
     HIGH_DEGREE_MARGIN,
+    check_decrease_certificate,
     decrease_structure,
     gram_margins,
-    verify_certificate,
 )
 from ._threads import map_in_threads
 
 __all__ = [
     "CertifiedField",
     "FieldLoss",
+    "SearchCache",
     "constraint_cost",
     "data_loss",
     "data_lyapunov_starts",
@@ -78,8 +79,6 @@ class CertifiedField:
         The independent check of the pair (may be unverified: callers decide).
     structure : DecreaseStructure
         Monomial bases of ``f``, ``V`` and the decrease Gram matrix.
-    training_loss : float
-        Weighted ``1/2 mean |f(z) - zdot|^2`` on the samples fitted.
     lyapunov_path : str
         How ``V`` was obtained: ``"quadratic"`` or ``"data (beta=k)"``, with
         ``"+refined"`` when refinement lowered the loss.
@@ -88,16 +87,77 @@ class CertifiedField:
     field_loss : FieldLoss
         The f-steps' factored objective on the samples fitted (for
         :func:`constraint_cost` and :func:`unconstrained_coefficients`).
+    n_iter : int
+        Rounds of refinement run (a margin V-step and an f-step each; at
+        most ``max_iter``).
     """
 
     coef: np.ndarray
     lyapunov_gram: np.ndarray
     certificate: object
     structure: object
-    training_loss: float
     lyapunov_path: str
     history: list = field(default_factory=list)
     field_loss: object = None
+    n_iter: int = 0
+
+
+@dataclass(frozen=True)
+class SearchCache:
+    """What a search over degrees and smoothings computes once for its data.
+
+    Each attribute is optional (``None``: computed by the fit).
+
+    Attributes
+    ----------
+    features : ndarray of shape (n_samples, n_monomials)
+        The monomials of ``Z`` at this or a higher degree than the fit's
+        (only the first ``n_field`` columns are used).
+    factored_samples : ndarray
+        :func:`~._loss_factor.sample_factor` of ``(features, Zdot, weights)``,
+        ``features`` as above (:func:`~._loss_factor.leading_factor` takes
+        its leading part).
+    lyapunov_starts : list of (ndarray, str)
+        :func:`data_lyapunov_starts` of the same data and ``beta``.
+    """
+
+    features: object = None
+    factored_samples: object = None
+    lyapunov_starts: object = None
+
+
+@dataclass(frozen=True)
+class _Candidate:
+    """One certified-or-not pair tried by the alternation (normalised
+    coordinates): the field, the ``Q`` it was fitted for and how ``Q`` was
+    found, its certificate, its data loss and the f-step's objective."""
+
+    coef: np.ndarray
+    lyapunov_gram: np.ndarray
+    path: str
+    certificate: object
+    loss: float
+    objective: float
+
+
+class _Selection:
+    """The best verified candidate so far and the last one tried."""
+
+    def __init__(self):
+        self.best = None
+        self.last = None
+
+    def consider(self, candidate):
+        """Keep ``candidate`` (None: its solve failed) if it verifies and
+        lowers the objective; return whether it was kept."""
+        if candidate is None:
+            return False
+        self.last = candidate
+        if not candidate.certificate.verified or (
+                self.best is not None and candidate.objective >= self.best.objective):
+            return False
+        self.best = candidate
+        return True
 
 
 def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, lambda2,
@@ -231,13 +291,13 @@ class FieldLoss(NamedTuple):
 
 
 def field_loss(Z, Zdot, weights, field_exponents, *, output_scale=None, smoothing=0.0,
-               box=None, features=None, factored_samples=None, curvature=None):
+               features=None, factored_samples=None, curvature=None):
     """The f-step's least-squares objective, factored once (see :class:`FieldLoss`).
 
-    ``weights`` sum to one; ``box`` is the curvature prior's region
-    (``None``: :func:`~._smoothness.smoothing_box` of ``Z``); ``features`` and
+    ``weights`` sum to one; the curvature prior's region is
+    :func:`~._smoothness.smoothing_box` of ``Z``; ``features`` and
     ``factored_samples`` are those of a search at this or a higher degree
-    (see :func:`fit_certified_field`); ``curvature`` is
+    (see :class:`SearchCache`); ``curvature`` is
     :func:`~._smoothness.curvature_factor` of ``field_exponents`` on that box,
     when a search over smoothings has computed it (it does not depend on the
     smoothing).
@@ -253,8 +313,7 @@ def field_loss(Z, Zdot, weights, field_exponents, *, output_scale=None, smoothin
     penalty_rows = None
     if smoothing > 0:
         if curvature is None:
-            curvature = curvature_factor(field_exponents,
-                                         *(smoothing_box(Z) if box is None else box))
+            curvature = curvature_factor(field_exponents, *smoothing_box(Z))
         penalty_rows = np.sqrt(2.0 * smoothing) * curvature
     samples = None
     if factored_samples is not None:  # of (features at some degree, Zdot)
@@ -303,15 +362,15 @@ class _Fitter:
     """State of one call of :func:`fit_certified_field`."""
 
     def __init__(self, Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
-                 solver_options, output_scale=None, smoothing=0.0, box=None,
-                 features=None, factored_samples=None):
+                 solver_options, output_scale=None, smoothing=0.0, cache=SearchCache()):
         self.Z, self.Zdot, self.weights = Z, Zdot, weights
         self.structure = structure
         self.eps, self.lambda1, self.lambda2 = eps, lambda1, lambda2
         self.solver, self.solver_options = solver, solver_options
         self.field_loss = field_loss(Z, Zdot, weights, structure.field_exponents,
-                                     output_scale=output_scale, smoothing=smoothing, box=box,
-                                     features=features, factored_samples=factored_samples)
+                                     output_scale=output_scale, smoothing=smoothing,
+                                     features=cache.features,
+                                     factored_samples=cache.factored_samples)
         self.output_scale = self.field_loss.output_scale
         self.speed_scale = self.field_loss.speed_scale
         factor = self.field_loss.factor
@@ -353,8 +412,9 @@ class _Fitter:
         n_dims = self.structure.n_dims
         return builder, lambda x: self.transform @ builder.block(x, "coef").reshape(-1, n_dims)
 
-    def field_step(self, lyapunov_gram, step, history=None):
-        """f-step for fixed Q; returns (coef, certificate, loss, objective) or None.
+    def field_step(self, lyapunov_gram, path, history=None):
+        """f-step for fixed Q found by ``path``; returns a :class:`_Candidate`
+        or None (the solve failed).
 
         When the solve succeeds but the repaired Gram matrix falls short of
         positive definite (an ill-conditioned problem whose solver error
@@ -367,7 +427,7 @@ class _Fitter:
                                                  output_scale=self.output_scale)
         for margin in (HIGH_DEGREE_MARGIN, 10 * HIGH_DEGREE_MARGIN):
             builder, coefficients = self._field_program(lyapunov_gram, margin, elimination)
-            solution, record = self._solve(builder, step, history)
+            solution, record = self._solve(builder, f"f-step ({path})", history)
             if not solution.success:
                 record["verified"] = False
                 return None
@@ -377,7 +437,7 @@ class _Fitter:
             gram = triangle_to_matrix(
                 builder.block(solution.x, "gram"), self.structure.gram_exponents.shape[0]
             )
-            certificate = verify_certificate(
+            certificate = check_decrease_certificate(
                 self.structure, lyapunov_gram, coef, gram * self.speed_scale, eps=self.eps
             )
             record["verified"] = certificate.verified
@@ -385,10 +445,11 @@ class _Fitter:
             record["objective"] = self.objective(coef, record["loss"])
             if certificate.verified:
                 break
-        return coef, certificate, record["loss"], record["objective"]
+        return _Candidate(coef, lyapunov_gram, path, certificate, record["loss"],
+                          record["objective"])
 
     def field_steps(self, steps):
-        """:meth:`field_step` for each ``(lyapunov_gram, step)``: independent
+        """:meth:`field_step` for each ``(lyapunov_gram, path)``: independent
         solves, run in parallel threads (Clarabel releases the GIL); results
         and history records in the order given."""
         def run(args):
@@ -483,10 +544,7 @@ def fit_certified_field(
     solver_options=None,
     output_scale=None,
     smoothing=0.0,
-    smoothing_region=None,
-    features=None,
-    factored_samples=None,
-    lyapunov_starts=None,
+    cache=None,
 ):
     """Fit ``zdot = f(z)`` and a Lyapunov function certifying ``z -> 0``.
 
@@ -517,18 +575,11 @@ def fit_certified_field(
         axis, ``z = u / output_scale``, this is the loss in the isotropic
         coordinates ``u``. ``None``: all ones.
     smoothing : float, default=0.0
-        Weight of the curvature prior (:mod:`~._smoothness`).
-    smoothing_region : (ndarray, ndarray), default=None
-        Box of the curvature prior; ``None``: :func:`~._smoothness.smoothing_box` of ``Z``.
-    features : ndarray of shape (n_samples, n_monomials), default=None
-        The monomials of ``Z`` at this or a higher degree (only the first
-        ``n_field`` columns are used): a search computes them once.
-    factored_samples : ndarray, default=None
-        :func:`~._loss_factor.sample_factor` of ``(features, Zdot, sample_weight / sum)``,
-        ``features`` at this or a higher degree: a search over degrees and
-        smoothings factors the samples once (:func:`~._loss_factor.leading_factor`).
-    lyapunov_starts : list of (ndarray, str), default=None
-        :func:`data_lyapunov_starts` of the same data, computed once by a search.
+        Weight of the curvature prior (:mod:`~._smoothness`), over
+        :func:`~._smoothness.smoothing_box` of ``Z``.
+    cache : SearchCache, default=None
+        What a search has computed once for these data (features, their
+        factor, the data V-steps); ``None``: everything is computed here.
 
     Returns
     -------
@@ -541,79 +592,68 @@ def fit_certified_field(
     n_samples, n_dims = Z.shape
     weights = np.ones(n_samples) if sample_weight is None else np.asarray(sample_weight, float)
     weights = weights / weights.sum()
+    cache = SearchCache() if cache is None else cache
     quadratic = lyapunov == "quadratic"
     structure = decrease_structure(n_dims, alpha, 1 if quadratic else beta)
     fitter = _Fitter(Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
-                     solver_options, output_scale, smoothing, smoothing_region, features,
-                     factored_samples)
-
-    basis = structure.lyapunov_exponents
+                     solver_options, output_scale, smoothing, cache)
     # V = |x - x*|^2 (isotropic in the user's coordinates) plus small higher terms
     Q_quadratic = quadratic_lyapunov_gram(
-        basis, higher_weight=10 * eps, axis_weight=fitter.output_scale,
-        min_eigenvalue=2 * eps,
+        structure.lyapunov_exponents, higher_weight=10 * eps,
+        axis_weight=fitter.output_scale, min_eigenvalue=2 * eps,
     )
-    best, last = None, None
-
-    def consider(Q, path, attempt):
-        # the f-step's result for Q (None: failed); keep the pair if it
-        # verifies and lowers the objective
-        nonlocal best, last
-        if attempt is None:
-            return False
-        coef, certificate, data_loss, loss = attempt
-        last = (coef, Q, certificate, path, loss, data_loss)
-        if not certificate.verified or (best is not None and loss >= best[4]):
-            return False
-        best = last
-        return True
-
-    def step_and_consider(Q, path):
-        return consider(Q, path, fitter.field_step(Q, f"f-step ({path})"))
-
+    selection, n_iter = _Selection(), 0
     if quadratic:
-        step_and_consider(Q_quadratic, "quadratic")
+        selection.consider(fitter.field_step(Q_quadratic, "quadratic"))
     else:
-        if lyapunov_starts is None:
-            lyapunov_starts, records = data_lyapunov_starts(
+        starts = cache.lyapunov_starts
+        if starts is None:
+            starts, records = data_lyapunov_starts(
                 Z, Zdot, weights, beta=beta, eps=eps, solver=solver,
                 solver_options=solver_options,
             )
             fitter.history.extend(records)
         # the starts' f-steps do not depend on each other: solved side by side
-        attempts = fitter.field_steps([(Q_data, f"f-step ({path})")
-                                       for Q_data, path in lyapunov_starts])
-        for (Q_data, path), attempt in zip(lyapunov_starts, attempts):
-            consider(Q_data, path, attempt)
-        if best is None:
+        for candidate in fitter.field_steps(starts):
+            selection.consider(candidate)
+        if selection.best is None:
             # the data V left no certified field: start from a feasible pair
-            step_and_consider(Q_quadratic, "quadratic")
-        for _ in range(max_iter if best is not None else 0):
-            coef, _, _, path, loss, _ = best
-            Q = fitter.lyapunov_step(
-                lyapunov_margin_program(structure, coef / fitter.speed_scale, eps=eps),
-                len(basis),
-                "V-step (margin for f)",
-            )
-            refined = path if path.endswith("+refined") else path + "+refined"
-            if Q is None or not step_and_consider(Q, refined) or best[4] > loss * (1 - tol):
-                break
-
-    chosen = best if best is not None else last
+            selection.consider(fitter.field_step(Q_quadratic, "quadratic"))
+        if selection.best is not None:
+            n_iter = _refine(fitter, selection, max_iter=max_iter, tol=tol)
+    chosen = selection.best if selection.best is not None else selection.last
     if chosen is None:
         statuses = "; ".join(f"{h['step']}: {h['status']}" for h in fitter.history)
         raise CertificateError(
             f"could not certify stability for alpha={alpha}, beta={beta}: every "
             f"solve failed ({statuses}). Try a smaller alpha or another solver."
         )
-    coef, Q, certificate, path, _, data_loss = chosen
     return CertifiedField(
-        coef=coef,
-        lyapunov_gram=Q,
-        certificate=certificate,
+        coef=chosen.coef,
+        lyapunov_gram=chosen.lyapunov_gram,
+        certificate=chosen.certificate,
         structure=structure,
-        training_loss=data_loss,
-        lyapunov_path=path,
+        lyapunov_path=chosen.path,
         history=fitter.history,
         field_loss=fitter.field_loss,
+        n_iter=n_iter,
     )
+
+
+def _refine(fitter, selection, *, max_iter, tol):
+    """Alternate margin V-steps and f-steps from the best pair while each
+    round lowers the objective by more than ``tol`` (at most ``max_iter``);
+    returns the number of rounds run."""
+    for n_iter in range(1, max_iter + 1):
+        best = selection.best
+        Q = fitter.lyapunov_step(
+            lyapunov_margin_program(fitter.structure, best.coef / fitter.speed_scale,
+                                    eps=fitter.eps),
+            len(fitter.structure.lyapunov_exponents),
+            "V-step (margin for f)",
+        )
+        path = best.path if best.path.endswith("+refined") else best.path + "+refined"
+        if (Q is None or not selection.consider(fitter.field_step(Q, path))
+                or selection.best.objective > best.objective * (1 - tol)):
+            return n_iter
+    return max_iter

@@ -26,7 +26,8 @@ recovered (kept where it is the recording order already).
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["chain_in_time", "count_demonstrations", "covered_demonstrations",
+__all__ = ["canonical_demonstrations", "chain_in_time", "count_demonstrations",
+           "covered_demonstrations",
            "demonstration_labels",
            "interval_moments", "recover_demonstrations",
            "split_at_jumps", "time_order_consistency"]
@@ -380,6 +381,42 @@ def recover_demonstrations(X, velocities, groups=None):
     if time_order_consistency(X, velocities, demos) > _MIN_CONSISTENCY:
         return demos, True
     return chain_in_time(X, velocities), False
+
+
+def canonical_demonstrations(X, velocities, demos):
+    """The rows in a canonical order: the demonstrations sorted by their first
+    sample (position, then velocity), each in time order.
+
+    A fit on rows in this order depends on no order of the rows it was
+    given, nor on the order of the demonstrations.
+
+    Parameters
+    ----------
+    X, velocities : ndarray of shape (n_samples, n_dims)
+    demos : list of ndarray of int
+        Each demonstration's rows in time order.
+
+    Returns
+    -------
+    order : ndarray of int of shape (n_kept,)
+        The rows of the demonstrations, in the canonical order.
+    demos : list of ndarray of int
+        Each demonstration's rows in ``X[order]``: consecutive ranges.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.array([[2.0], [1.0], [0.0], [-2.0], [-1.0]])
+    >>> V = np.array([[-1.0], [-1.0], [0.0], [1.0], [0.0]])
+    >>> order, demos = canonical_demonstrations(X, V, [np.array([0, 1, 2]), np.array([3, 4])])
+    >>> order.tolist(), [d.tolist() for d in demos]
+    ([3, 4, 0, 1, 2], [[0, 1], [2, 3, 4]])
+    """
+    first = np.array([np.concatenate([X[demo[0]], velocities[demo[0]]]) for demo in demos])
+    demos = [demos[k] for k in np.lexsort(first.T[::-1])]
+    order = np.concatenate(demos)
+    bounds = np.cumsum([0] + [len(demo) for demo in demos])
+    return order, [np.arange(start, stop) for start, stop in zip(bounds[:-1], bounds[1:])]
 
 
 def demonstration_labels(demos, n_samples):

@@ -10,8 +10,9 @@ Two convex V-steps learn ``Q``:
   a hinge loss on ``grad V(z_s) . u_s / |z_s|`` with ``u_s`` the demonstrated
   direction of motion, linear in ``Q``;
 - :func:`lyapunov_margin_program` keeps a given field ``f`` certified by ``V``
-  with the largest margin, so the f-step that follows is feasible (DESIGN,
-  section 6) and has room to fit the data better.
+  with the largest margin, so the f-step that follows is feasible (a ``V``
+  fitted to the data alone may leave none; see "The alternating solve" on
+  the Theory page of the documentation) and has room to fit the data better.
 """
 
 import numpy as np

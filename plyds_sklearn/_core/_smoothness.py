@@ -152,18 +152,18 @@ def default_smoothing(n_demos):
     a Bayesian prior's does against a likelihood; a demonstration repeated
     along the same ground observes the same stretch of the field again and
     shrinks it less. The cap bounds the effect of data given out of time
-    order (pieces of demonstrations that could not be chained); it was 10
-    until a tuning set of 35 simulated-arm demonstrations per task
-    (``benchmarks/tune_3d.py``) measured ``1e-6`` (30 counted) ahead of
-    ``3e-6`` (10 counted): rollout DTW ratio to LPV-DS 0.77 vs 0.82,
-    velocity MSE ratio 0.82 vs 0.86 (with the start trim and the 3-D
-    lead-in). The constant was measured on the 18 LASA motions outside the
-    paper protocol's eight, with demonstrations 1-4 only (training one,
-    validating on the other three, and training three, validating on the
-    fourth), when demonstrations were counted rather than their ground:
-    held out, ``3e-5 / n_demos`` had a geometric-mean MSE ratio to LPV-DS of
-    0.21 from one demonstration and 0.61 from three, within 8% of the best
-    fixed value for each (see ``benchmarks/tune_defaults.py``).
+    order (pieces of demonstrations that could not be chained).
+
+    Both numbers were chosen on tuning data that no benchmark tests on: the
+    constant on the 18 LASA motions outside the paper protocol's eight,
+    demonstrations 1-4 only (``benchmarks/tune_defaults.py``; records
+    ``benchmarks/results/tuning/tune_smoothing_per_demo_degree.md`` and, for
+    counting covered ground rather than demonstrations,
+    ``benchmarks/results/tuning/tune_coverage.md``), the cap on simulated-arm
+    demonstrations (``benchmarks/tune_3d.py``; records
+    ``benchmarks/results/tuning/tune_3d.md`` and
+    ``benchmarks/results/tuning/tune_trim_start.md``). The measured figures
+    are in those records.
 
     Parameters
     ----------

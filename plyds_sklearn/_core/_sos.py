@@ -1,6 +1,7 @@
 """Sum-of-squares decrease condition: coefficient matching and verification.
 
-Notation (normalised coordinates ``z``, see DESIGN):
+Notation (normalised coordinates ``z``; the Theory page of the documentation
+states the formulation and what the check proves):
 
 - field ``f_i(z) = sum_k C[k, i] z^phi_k``, ``phi`` = all monomials of degree
   ``1..2*alpha`` (no constant term, so ``f(0) = 0`` exactly);
@@ -43,7 +44,7 @@ __all__ = [
     "decrease_structure",
     "gram_margins",
     "unverified_certificate",
-    "verify_certificate",
+    "check_decrease_certificate",
 ]
 
 # margin of G on monomials of degree >= 2, relative to eps. The verification
@@ -294,7 +295,7 @@ def unverified_certificate(message, *, gram=None, gram_exponents=None, eps=float
     )
 
 
-def verify_certificate(structure, lyapunov_gram, coef, gram, *, eps, rtol=1e-9):
+def check_decrease_certificate(structure, lyapunov_gram, coef, gram, *, eps, rtol=1e-9):
     """Check a decrease certificate in numpy, independently of any solver.
 
     The coefficients of ``p = -grad V . f`` are recomputed from ``Q`` and

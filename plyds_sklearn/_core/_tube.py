@@ -32,10 +32,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 __all__ = ["corrective_samples", "default_lead_in", "lead_in_samples",
-           "perpendicular_directions", "prior_samples", "start_transient_mask"]
+           "perpendicular_directions", "prior_samples", "start_transient_mask",
+           "training_samples"]
 
 # lead_in="auto": the length of the reflected stretch up to 2-D and beyond
-# (measured: benchmarks/results/tune_lead_in.md, tune_trim_start.md)
+# (measured: benchmarks/results/tuning/tune_lead_in.md, tune_trim_start.md)
 _AUTO_LEAD_IN_PLANAR = 0.1
 _AUTO_LEAD_IN_SPATIAL = 0.2
 
@@ -222,12 +223,8 @@ def lead_in_samples(X, velocities, weights, *, length, demos, weight=0.25, clear
     weight : float, default=0.25
         Weight of a reflected sample relative to the sample it mirrors: an
         extrapolation, it should not compete with the data. A quarter was
-        measured on the tuning set of ``benchmarks/tune_defaults.py``
-        (``benchmarks/results/tune_lead_in.md``): held-out velocity MSE as
-        without lead-in, and no validation rollout ending further than 1%
-        of the extent from the target; half the weight gave slightly better
-        rollouts but three such misses, the full weight a 7% higher MSE with
-        three training demonstrations.
+        chosen on the tuning set of ``benchmarks/tune_defaults.py``
+        (``benchmarks/results/tuning/tune_lead_in.md``).
     clearance : float, default=0.0
         Distance (fraction of the extent) to the other demonstrations'
         samples below which a reflected sample is dropped.
@@ -386,3 +383,41 @@ def prior_samples(X, velocities, weights, demos, *, trim_start, lead_in, tube_wi
         labels=labels if yield_to_data else None)
     return (np.vstack([X, X_tube]), np.vstack([velocities, V_tube]),
             np.concatenate([weights, w_tube]))
+
+
+def training_samples(Z, Zdot, weights, demos, *, axis_ratio, tube_width, tube_gain,
+                     lead_in, trim_start):
+    """The samples a certified fit is given: the demonstrations with their priors.
+
+    The data come and go in per-axis coordinates (each axis scaled to its
+    extent, ``z = u / axis_ratio``); the priors act in the user's geometry,
+    ``u`` (:func:`prior_samples`), the start trim's threshold on the speeds
+    per axis extent (``benchmarks/results/tuning/tune_trim_start.md``).
+
+    Parameters
+    ----------
+    Z, Zdot : ndarray of shape (n_samples, n_dims)
+        Positions and velocities in per-axis coordinates.
+    weights : ndarray of shape (n_samples,)
+    demos : list of ndarray of int
+        Each demonstration's rows in time order.
+    axis_ratio : ndarray of shape (n_dims,)
+        Each axis's extent relative to the largest
+        (:func:`~._scales.axis_ratios`).
+    tube_width, tube_gain, trim_start : float
+        As the parameters of :class:`~plyds_sklearn.PolynomialDSRegressor`.
+    lead_in : float or "auto"
+        ``"auto"`` is :func:`default_lead_in` of the dimension.
+
+    Returns
+    -------
+    Z, Zdot : ndarray of shape (n_training, n_dims)
+        Per-axis coordinates.
+    weights : ndarray of shape (n_training,)
+    """
+    if isinstance(lead_in, str):  # "auto"
+        lead_in = default_lead_in(Z.shape[1])
+    X, V, w = prior_samples(Z * axis_ratio, Zdot * axis_ratio, weights, demos,
+                            trim_start=trim_start, lead_in=lead_in, tube_width=tube_width,
+                            tube_gain=tube_gain, axis_extent=axis_ratio)
+    return X / axis_ratio, V / axis_ratio, w

@@ -6,7 +6,8 @@ import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.neural_network import MLPRegressor
 
-from .._base import DynamicalSystemMixin, rms_speed
+from .._base import DynamicalSystemMixin
+from .._core._scales import rms_speed
 from ..utils._sklearn import Interval, StrOptions, _fit_context
 
 __all__ = ["BCRegressor"]

@@ -8,7 +8,8 @@ from scipy import sparse
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.mixture import GaussianMixture
 
-from .._base import DynamicalSystemMixin, rms_speed
+from .._base import DynamicalSystemMixin
+from .._core._scales import rms_speed
 from .._core._loss_factor import regression_factor
 from .._core._conic import (
     ProgramBuilder,
@@ -134,8 +135,9 @@ class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     priors_, means_, covariances_ : ndarray
         The position mixture (normalised coordinates).
     A_ : ndarray of shape (n_components, n_dims, n_dims)
-        Linear systems ``zdot = A_k z`` (normalised coordinates, time units of
-        the data).
+        Linear systems ``zdot = A_k z`` in the isotropic normalised
+        coordinates ``z = (x - attractor_) / scale_`` (one scale for every
+        axis), time units of the data.
     lyapunov_matrix_ : ndarray of shape (n_dims, n_dims)
         ``P`` of ``V(z) = z^T P z`` (trace 1).
     n_components_ : int
@@ -252,10 +254,14 @@ class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         self.covariances_ = gmm.covariances_
         self.A_ = result.A * speed_scale
         self.lyapunov_matrix_ = P
-        self.certificate_ = verify_quadratic_certificate(P, self.A_)
+        self.certificate_ = self._verify_certificate()
         if not self.certificate_.verified:
             raise CertificateError(f"LPV-DS fit is not certified: {self.certificate_.message}")
         return self
+
+    def _verify_certificate(self):
+        # P A_k + A_k^T P negative definite for every linear system (verify_certificate)
+        return verify_quadratic_certificate(self.lyapunov_matrix_, self.A_)
 
     def _normalised_velocity(self, Z):
         chols = np.linalg.cholesky(self.covariances_)

@@ -9,7 +9,8 @@ from scipy.special import logsumexp, softmax
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.mixture import GaussianMixture
 
-from .._base import DynamicalSystemMixin, rms_speed
+from .._base import DynamicalSystemMixin
+from .._core._scales import rms_speed
 from .._mixture import (
     gaussian_log_density,
     gaussian_log_density_gradients,
@@ -250,8 +251,9 @@ class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     covariances_ : ndarray of shape (n_components, n_dims, n_dims)
         Position covariances, normalised coordinates.
     A_ : ndarray of shape (n_components, n_dims, n_dims)
-        Linear systems ``zdot = A_k z`` (normalised coordinates, time units of
-        the data).
+        Linear systems ``zdot = A_k z`` in the isotropic normalised
+        coordinates ``z = (x - attractor_) / scale_`` (one scale for every
+        axis), time units of the data.
     n_components_ : int
     certificate_ : QuadraticCertificate
         ``V = |z|^2`` (``P = I``) and the eigenvalues of ``A_k + A_k^T``,
@@ -351,10 +353,14 @@ class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         self.covariances_ = result.chols @ np.transpose(result.chols, (0, 2, 1))
         self.A_ = result.A * speed_scale
         self.n_iter_ = result.n_iter
-        self.certificate_ = verify_quadratic_certificate(np.eye(Z.shape[1]), self.A_)
+        self.certificate_ = self._verify_certificate()
         if not self.certificate_.verified:
             raise CertificateError(f"SEDS fit is not certified: {self.certificate_.message}")
         return self
+
+    def _verify_certificate(self):
+        # A_k + A_k^T negative definite for every linear system (verify_certificate)
+        return verify_quadratic_certificate(np.eye(self.A_.shape[1]), self.A_)
 
     def _normalised_velocity(self, Z):
         chols = np.linalg.cholesky(self.covariances_)

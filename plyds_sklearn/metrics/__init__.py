@@ -1,4 +1,5 @@
-"""Metrics of motion-policy evaluation (DESIGN, section 4).
+"""Metrics of motion-policy evaluation (their definitions: "Evaluation metrics"
+on the Theory page of the documentation).
 
 Velocity errors with scorers for ``scoring=`` (:func:`paper_mse`,
 :func:`velocity_rmse`, :func:`velocity_cosine_error`), rollout errors against

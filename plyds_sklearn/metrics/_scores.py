@@ -1,4 +1,5 @@
-"""Velocity errors as defined by the evaluation protocols (DESIGN, section 4)."""
+"""Velocity errors as defined by the evaluation protocols (see "Evaluation
+metrics" on the Theory page of the documentation)."""
 
 import numpy as np
 from sklearn.metrics import make_scorer

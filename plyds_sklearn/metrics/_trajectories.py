@@ -1,5 +1,6 @@
 """Errors of rollouts against demonstrations, and the stability rate."""
 
+import threading
 import weakref
 
 import numpy as np
@@ -389,17 +390,33 @@ def stability_rate(estimator, X, *, factor=3.0, n_starts=200, duration=None, dt=
     return float(np.mean(errors < tol))  # NaN (diverged) counts as a failure
 
 
-class _LastRollouts:
-    """The rollout errors of the last (estimator, data) scored, so that
-    several rollout scorers of one ``scoring`` dict roll out once."""
+def _fitted_state(estimator):
+    """The values of an estimator's fitted attributes (``name_``): a new fit
+    assigns new objects, so a refit of the same estimator is told apart."""
+    return tuple(value for name, value in sorted(getattr(estimator, "__dict__", {}).items())
+                 if name.endswith("_") and not name.startswith("_"))
+
+
+class _LastRollouts(threading.local):
+    """The rollout errors of the last (estimator, data) scored in this thread,
+    so that several rollout scorers of one ``scoring`` dict roll out once.
+
+    One entry per thread (``threading.local``): scorers called side by side in
+    threads (``cross_validate(..., n_jobs=2)`` with joblib's threading backend)
+    each see their own last rollouts and never another thread's. A scoring
+    dict's scorers run one after another in one thread, so they still share.
+    The entry is told apart by the estimator object and its fitted attributes
+    (a refit assigns new ones; an attribute changed in place is not seen), the
+    data and the rollout settings.
+    """
 
     def __init__(self):
-        self._key, self._errors = None, None
+        self._entry = None  # (estimator weakref, fitted state, key, errors)
 
     def errors(self, estimator, X, y, *, dt, horizon, max_points):
         X = np.ascontiguousarray(X, dtype=float)
         if y is not None:  # rows in any order: the velocities tell the time order
-            y = np.asarray(y, dtype=float)
+            y = np.ascontiguousarray(y, dtype=float)
             demos = recover_demonstrations(X, y)[0]
         else:
             demos = split_demonstrations(X)
@@ -408,12 +425,19 @@ class _LastRollouts:
                 raise ValueError("a rollout scorer with dt='infer' needs the velocities y "
                                  "of the demonstrations it scores.")
             dt = tuple(sample_interval(X[idx], y[idx]) for idx in demos)
-        key = (weakref.ref(estimator), hash(X.tobytes()), X.shape, dt, horizon, max_points)
-        if self._key is None or key[1:] != self._key[1:] or self._key[0]() is not estimator:
-            self._errors = reproduction_errors(estimator, [X[idx] for idx in demos], dt=dt,
-                                               horizon=horizon, max_points=max_points)
-            self._key = key
-        return self._errors
+        key = (hash(X.tobytes()), X.shape, None if y is None else hash(y.tobytes()), dt,
+               horizon, max_points)
+        state = _fitted_state(estimator)
+        entry = self._entry
+        if (entry is not None and entry[0]() is estimator and entry[2] == key
+                and len(entry[1]) == len(state)
+                and all(a is b for a, b in zip(entry[1], state))):
+            return entry[3]
+        errors = reproduction_errors(estimator, [X[idx] for idx in demos], dt=dt,
+                                     horizon=horizon, max_points=max_points)
+        # the fitted values themselves are held: `is` cannot match a recycled object
+        self._entry = (weakref.ref(estimator), state, key, errors)
+        return errors
 
 
 _LAST_ROLLOUTS = _LastRollouts()
@@ -427,7 +451,8 @@ def make_rollout_scorer(metric, *, dt="infer", horizon=2.0, max_points=200,
     :func:`split_demonstrations`; the score is minus the mean (or the
     largest) ``metric`` over them (see :func:`reproduction_errors`). Scorers of several metrics
     used together (a ``scoring`` dict) share one set of rollouts: the last
-    estimator and data scored are remembered.
+    estimator and data scored in each thread are remembered (a refit
+    rolls out anew).
 
     Parameters
     ----------

@@ -6,7 +6,8 @@ import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils import check_random_state
 
-from .._base import DynamicalSystemMixin, rms_speed
+from .._base import DynamicalSystemMixin
+from .._core._scales import rms_speed
 from .._core._demonstrations import demonstration_labels
 from .._core._folds import sampling_time
 from ..utils._optional import import_optional

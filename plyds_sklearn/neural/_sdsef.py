@@ -8,7 +8,8 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils import check_random_state
 
-from .._base import DynamicalSystemMixin, rms_speed
+from .._base import DynamicalSystemMixin
+from .._core._scales import rms_speed
 from ..utils._sklearn import Interval, StrOptions, _fit_context, check_is_fitted
 from ._flow import (
     SPEED_FLOOR,
