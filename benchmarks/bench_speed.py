@@ -48,6 +48,11 @@ from plyds_sklearn._core._rollout import rk4_rollout
 from plyds_sklearn._core._sos import default_degrees
 from plyds_sklearn.datasets import load_lasa
 
+try:
+    from ._provenance import header, provenance
+except ImportError:  # run as a script, ``python benchmarks/bench_speed.py``
+    from _provenance import header, provenance
+
 # cProfile entries whose cumulative time is each stage's
 STAGES = {
     "features": "evaluate_monomials",
@@ -140,6 +145,8 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="few configurations, 1 repeat")
     args = parser.parse_args(argv)
     repeats = 1 if args.quick else args.repeats
+    # the first lines of the output (results/speed.txt): command, commit, date
+    print(header(provenance("python benchmarks/bench_speed.py", argv)), end="")
 
     angle = load_lasa("Angle")
     X, y = angle.data, angle.target

@@ -18,7 +18,7 @@ validate on the fourth, each in turn:
 It prints the geometric means of the held-out velocity MSE ratio to LPV-DS
 fitted on the same demonstrations::
 
-    python -m benchmarks.diagnose_shift [--n-jobs 2] [--out benchmarks/results]
+    python -m benchmarks.diagnose_shift [--n-jobs 2] [--out benchmarks/results/tuning]
 """
 
 import argparse
@@ -36,6 +36,7 @@ from plyds_sklearn._core._certified_fit import field_loss, unconstrained_coeffic
 from plyds_sklearn.datasets import load_lasa
 from plyds_sklearn.metrics import paper_mse
 
+from ._provenance import provenance
 from .tune_defaults import report, tuning_folds
 
 
@@ -104,10 +105,11 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="four folds of one motion")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
+    record = provenance(parser.prog, argv)
     folds = [f for f in tuning_folds() if len(f[1]) == 3]
     folds = folds[:4] if args.quick else folds
     rows = Parallel(n_jobs=args.n_jobs)(delayed(_fold)(*fold) for fold in folds)
-    report(summarise(rows), args.out, "diagnose_shift.md")
+    report(summarise(rows), args.out, "diagnose_shift.md", record)
     return 0
 
 

@@ -74,6 +74,8 @@ from plyds_sklearn import (
 from plyds_sklearn._core._demonstrations import recover_demonstrations
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
+from ._provenance import provenance, strip_header, table_header
+
 SCALE = 50.0  # L, the box half-width in "mm"
 METHODS = ["PLYDS", "PLYDS-no-prior", "PLYDS-smoothing", "PLYDS-CV",
            "LPV-DS", "SEDS"]
@@ -492,13 +494,15 @@ def main(argv=None):
     parser.add_argument("--from-csv", action="store_true",
                         help="only rebuild the tables from <out>/known_systems.csv")
     args = parser.parse_args(argv)
+    record = provenance(parser.prog, argv)
 
     if args.from_csv:
         rows = list(csv.DictReader(open(args.out / "known_systems.csv", newline="")))
         table = summarise(rows)
-        text = (args.out / "known_systems.md").read_text()
+        text = strip_header((args.out / "known_systems.md").read_text())
         header = text[:text.index("| system |")] if "| system |" in text else ""
-        (args.out / "known_systems.md").write_text(header + table)
+        head = table_header(args.out / "known_systems.csv", record, rebuilt=True)
+        (args.out / "known_systems.md").write_text(head + header + table)
         print(table)
         return 0
     start = perf_counter()
@@ -526,11 +530,10 @@ def main(argv=None):
     args.out.mkdir(parents=True, exist_ok=True)
     write_csv(rows, args.out / "known_systems.csv")
     table = summarise(rows)
-    command = " ".join(argv if argv is not None else sys.argv[1:])
     (args.out / "known_systems.md").write_text(
-        "# Known systems\n\n"
-        f"`python -m benchmarks.known_systems {command}`"
-        f" ({len(rows)} fits, {elapsed:.0f} s). Fields in mm/s on a box of half-width "
+        table_header(args.out / "known_systems.csv", record)
+        + "# Known systems\n\n"
+        f"{len(rows)} fits, {elapsed:.0f} s. Fields in mm/s on a box of half-width "
         f"{SCALE:g} mm; see the module docstring for the protocol.\n\n" + table)
     print(table)
     print(f"{len(rows)} fits in {elapsed:.1f} s; wrote "

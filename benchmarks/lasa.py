@@ -28,7 +28,9 @@ DTW, SEA and the final distance to the target:
 - ``size``: fit time against the number of training samples.
 
 Every experiment writes ``<out>/<experiment>.csv`` (one row per fit),
-``<out>/<experiment>.md`` (the summary table) and PNG figures. While it runs,
+``<out>/<experiment>.provenance.json`` (the command, commit and date of the
+run), ``<out>/<experiment>.md`` (the summary table under that provenance; a
+``--from-csv`` rebuild keeps the run's and adds its own) and PNG figures. While it runs,
 each finished (method, motion) job's rows go to
 ``<out>/<experiment>.checkpoint.jsonl``; ``--resume`` continues a stopped run
 from it (the neural baselines' runs take hours). Jobs run with
@@ -73,6 +75,8 @@ from plyds_sklearn.metrics import (
     velocity_rmse_scorer,
 )
 
+from ._provenance import provenance, table_header
+
 PAPER_MOTIONS = ["GShape", "PShape", "Sine", "Worm", "Angle", "CShape", "NShape",
                  "DoubleBendedLine"]
 METHODS = ["PLYDS", "PLYDS-CV", "PLYDS-CV-rollout", "PLYDS-CV-timed", "SEDS", "LPV-DS", "BC",
@@ -105,7 +109,7 @@ def make_methods(quick, select, grid_methods=()):
                                                   scoring="rollout"), None),
         # the start trim chosen per task on time-aligned held-out rollouts (the
         # Table 1 metric), smoothing as chosen on the 3-D tuning data
-        # (results/tune_trim_start.md)
+        # (results/tuning/tune_trim_start.md)
         "PLYDS-CV-timed": (PolynomialDSRegressorCV(
             alphas=(3,) if quick else "auto", smoothings=(1e-6,), trim_starts=(0.02, 0.05, 0.1),
             tube_widths=(0.05,), lead_ins=("auto",), scoring="rollout_mse"), None),
@@ -441,10 +445,16 @@ def write_csv(rows, path):
         writer.writerows(sorted(rows, key=lambda r: (r["motion"], r["method"], r["split"])))
 
 
-def write_results(rows, experiment, out):
+def write_results(rows, experiment, out, record=None, rebuilt=False):
+    """Write ``<experiment>.csv`` and ``.md``, the table under the provenance
+    header of ``record`` (this run's, :func:`benchmarks._provenance.provenance`);
+    ``rebuilt``: the rows were read from the CSV, whose sidecar is kept."""
     write_csv(rows, out / f"{experiment}.csv")
     table = summarise(rows, METRICS[experiment])
-    (out / f"{experiment}.md").write_text(table)
+    if record is None:
+        record = provenance("python -m benchmarks.lasa")
+    head = table_header(out / f"{experiment}.csv", record, rebuilt=rebuilt)
+    (out / f"{experiment}.md").write_text(head + table)
     return table
 
 
@@ -536,6 +546,7 @@ def main(argv=None):
                         help="keep the jobs that <out>/EXPERIMENT.checkpoint.jsonl of a "
                              "stopped run finished, run the others")
     args = parser.parse_args(argv)
+    record = provenance(parser.prog, argv)
 
     start = perf_counter()
     if args.from_csv:
@@ -554,7 +565,8 @@ def main(argv=None):
                         checkpoint=checkpoint)
         checkpoint.unlink(missing_ok=True)  # the CSV below has every row
     elapsed = perf_counter() - start
-    table = write_results(rows, args.experiment, args.out)
+    table = write_results(rows, args.experiment, args.out, record,
+                          rebuilt=args.from_csv)
     figures = plot_results(rows, args.experiment, args.out, args.quick)
     print(table)
     print(f"{len(rows)} fits in {elapsed:.1f} s; wrote {args.out / (args.experiment + '.csv')}, "

@@ -40,6 +40,7 @@ from plyds_sklearn.metrics import (
     rollout_mse,
 )
 
+from ._provenance import provenance, table_header
 from .lasa import (DEFAULT_METHODS, METHODS, _certified, _takes_groups, make_methods,
                    read_rows, summarise, write_csv)
 
@@ -220,6 +221,7 @@ def main(argv=None):
     parser.add_argument("--from-csv", action="store_true",
                         help="only rebuild the tables from <out>/manipulation.csv (no figure)")
     args = parser.parse_args(argv)
+    record = provenance(parser.prog, argv)
     if args.quick:
         args.n_demos, args.n_samples, args.n_splits, args.n_pushed = 6, 100, 1, 1
         args.push_duration = 10.0
@@ -247,7 +249,8 @@ def main(argv=None):
     arm = summarise(rows, ARM_METRICS)
     write_csv(rows, args.out / "manipulation.csv")
     horizon = f"{args.horizon:g} times the demonstration's duration"
-    text = (f"# Manipulation tasks on the simulated arm (Table 1 protocol)\n\n"
+    text = (table_header(args.out / "manipulation.csv", record, rebuilt=args.from_csv)
+            + f"# Manipulation tasks on the simulated arm (Table 1 protocol)\n\n"
             f"{args.n_demos} demonstrations x {args.n_samples} samples per task, "
             f"{args.n_splits} splits (70 % train); every held-out demonstration's start "
             f"is rolled out, each for {horizon}, in the plain rollout and on the arm.\n\n"

@@ -9,12 +9,16 @@ Run from the repository root::
 Every row of the committed file whose method appears in the new run is
 replaced by the new run's rows of that method; the other methods' rows are
 kept as they are (their code did not change). Columns are the union of both
-files'.
+files'. The committed file's provenance sidecar (``paper.provenance.json``,
+:mod:`benchmarks._provenance`) then says, per method, which run its rows
+come from, and the rebuilt table's header lists them.
 """
 
 import argparse
 import csv
 from pathlib import Path
+
+from ._provenance import merged, provenance, read_sidecar, write_sidecar
 
 
 def merge_rows(committed, new):
@@ -47,6 +51,7 @@ def main(argv=None):
     parser.add_argument("committed", type=Path)
     parser.add_argument("new", type=Path)
     args = parser.parse_args(argv)
+    record = provenance(parser.prog, argv)
     read = [list(csv.DictReader(open(path, newline=""))) for path in (args.committed,
                                                                       args.new)]
     rows = merge_rows(*read)
@@ -56,6 +61,10 @@ def main(argv=None):
         writer.writeheader()
         writer.writerows(rows)
     methods = sorted({row["method"] for row in read[1]})
+    write_sidecar(args.committed, merged(
+        record, read_sidecar(args.committed), read_sidecar(args.new),
+        list(dict.fromkeys(row["method"] for row in read[0])),
+        list(dict.fromkeys(row["method"] for row in read[1]))))
     print(f"{args.committed}: {len(rows)} rows ({', '.join(methods)} from {args.new})")
     return 0
 

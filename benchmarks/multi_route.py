@@ -79,6 +79,7 @@ from sklearn.base import clone
 from sklearn.utils import Bunch
 from threadpoolctl import threadpool_limits
 
+from benchmarks._provenance import provenance, table_header
 from benchmarks.lasa import make_methods as lasa_methods
 from plyds_sklearn import (
     LPVDSRegressor,
@@ -447,12 +448,14 @@ def main(argv=None):
     parser.add_argument("--from-csv", action="store_true",
                         help="only rebuild the table from <out>/multi_route_<set>.csv")
     args = parser.parse_args(argv)
+    record = provenance(parser.prog, argv)
     if args.from_csv:
         stem = f"multi_route_{args.set}"
         rows = [{key: _from_text(value) for key, value in row.items()}
                 for row in csv.DictReader(open(args.out / f"{stem}.csv", newline=""))]
         table = summarise(rows, args.set)
-        (args.out / f"{stem}.md").write_text(table)
+        head = table_header(args.out / f"{stem}.csv", record, rebuilt=True)
+        (args.out / f"{stem}.md").write_text(head + table)
         print(table)
         return 0
     unknown = set(args.motions or ()) - set(SETS[args.set])
@@ -466,7 +469,8 @@ def main(argv=None):
     stem = f"multi_route_{args.set}" + ("_quick" if args.quick else "")
     write_csv(rows, args.out / f"{stem}.csv")
     table = summarise(rows, args.set)
-    (args.out / f"{stem}.md").write_text(table)
+    head = table_header(args.out / f"{stem}.csv", record)
+    (args.out / f"{stem}.md").write_text(head + table)
     print(table)
     print(f"{len(rows)} fits in {elapsed:.1f} s; wrote {args.out / (stem + '.csv')}, "
           f"{args.out / (stem + '.md')}")

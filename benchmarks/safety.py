@@ -33,6 +33,7 @@ from plyds_sklearn import BCRegressor, LPVDSRegressor, PolynomialDSRegressor, SE
 from plyds_sklearn.datasets import load_lasa
 from plyds_sklearn.safety import SafetyFilter, Sphere
 
+from ._provenance import provenance, table_header
 from .bench_speed import median_time
 from .lasa import PAPER_MOTIONS, write_csv
 
@@ -174,6 +175,7 @@ def main(argv=None):
                         help="default: the paper's eight LASA motions and the 3-D tasks")
     parser.add_argument("--out", default=None)
     args = parser.parse_args(argv)
+    record = provenance(parser.prog, argv)
     n_starts = 10 if args.quick else args.n_starts
     rows = []
     start = perf_counter()
@@ -192,7 +194,7 @@ def main(argv=None):
 
         out = Path(args.out)
         write_csv(rows, out / "safety.csv")
-        (out / "safety.md").write_text(table)
+        (out / "safety.md").write_text(table_header(out / "safety.csv", record) + table)
     return 0
 
 

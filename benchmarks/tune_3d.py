@@ -37,7 +37,7 @@ CONFIGS = {
                {"alpha": 4, "beta": 1, "smoothing": 1e-5},
                {"alpha": 4, "beta": 1, "smoothing": 1e-6},
                {"alpha": 4, "beta": 1, "lead_in": 0.0}],
-    # the acceleration from rest left out (results/tune_trim_start.md)
+    # the acceleration from rest left out (results/tuning/tune_trim_start.md)
     "trim_start": [{"trim_start": t} for t in (0.0, 0.02, 0.05, 0.1, 0.2)],
     "trim_priors": [{"trim_start": 0.05, "lead_in": 0.2},
                     {"trim_start": 0.05, "tube_width": 0.08, "tube_gain": 4},
@@ -55,7 +55,7 @@ CONFIGS = {
                                 "smoothings": [1e-6]}},
                     {"search": {"scoring": "rollout_mse", "trim_starts": [0.02, 0.05, 0.1]}}],
     # the same search reaching the longer trims that suit demonstrations that
-    # linger at rest (pick-and-place: results/tune_trim_start.md, 0.1-0.2 best)
+    # linger at rest (pick-and-place: results/tuning/tune_trim_start.md, 0.1-0.2 best)
     "search_trim_wide": [{"search": {"scoring": "rollout_mse",
                                      "trim_starts": [0.02, 0.05, 0.1, 0.2],
                                      "smoothings": [1e-6]}},

@@ -21,7 +21,7 @@ default), against LPV-DS fitted on the same training data: the geometric
 mean over folds of the held-out velocity MSE ratio and of the rollout
 relative-DTW ratio, and the mean smoothing weight::
 
-    python -m benchmarks.tune_coverage [--n-jobs 2] [--out benchmarks/results]
+    python -m benchmarks.tune_coverage [--n-jobs 2] [--out benchmarks/results/tuning]
 """
 
 import argparse
@@ -38,6 +38,7 @@ from plyds_sklearn._core._smoothness import default_smoothing
 from plyds_sklearn.datasets import load_lasa
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
+from ._provenance import provenance
 from .tune_defaults import _geo, report, tuning_folds
 
 N_REPEATS = 3
@@ -117,12 +118,13 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="two folds of one motion")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
+    record = provenance(parser.prog, argv)
     folds = [fold for fold in tuning_folds() if len(fold[1]) > 1]
     folds = folds[:2] if args.quick else folds
     results = Parallel(n_jobs=args.n_jobs)(
         delayed(_fold)(*fold, seed) for seed, fold in enumerate(folds))
     report(summarise([row for rows in results for row in rows]), args.out,
-           "tune_coverage.md")
+           "tune_coverage.md", record)
     return 0
 
 

@@ -15,7 +15,7 @@ ratio to LPV-DS fitted on the same demonstrations, the folds where the two
 choices agree, and the searches' fit times::
 
     python -m benchmarks.tune_cv_folds [--demos 3 1] [--every 4] [--n-jobs 2]
-        [--out benchmarks/results]
+        [--out benchmarks/results/tuning]
 """
 
 import argparse
@@ -32,6 +32,7 @@ from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressorCV
 from plyds_sklearn.datasets import load_lasa
 from plyds_sklearn.metrics import paper_mse
 
+from ._provenance import provenance
 from .tune_defaults import report, tuning_folds
 
 FOLD_FITS = ("certified", "unconstrained", "auto")
@@ -113,11 +114,12 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="two folds of one motion")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
+    record = provenance(parser.prog, argv)
     folds = [f for n in args.demos
              for f in [f for f in tuning_folds() if len(f[1]) == n][::args.every]]
     folds = folds[:2] if args.quick else folds
     rows = Parallel(n_jobs=args.n_jobs)(delayed(_fold)(*fold) for fold in folds)
-    report(summarise(rows), args.out, "tune_cv_folds.md")
+    report(summarise(rows), args.out, "tune_cv_folds.md", record)
     return 0
 
 

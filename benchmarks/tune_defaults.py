@@ -13,7 +13,10 @@ the worst motion's DTW ratio, and the number of validation rollouts that
 end further than 1% of the data's extent from the target::
 
     python -m benchmarks.tune_defaults [--configs smoothing|rollout|NAME ...]
-        [--n-jobs 2] [--out benchmarks/results]
+        [--n-jobs 2] [--out benchmarks/results/tuning]
+
+With ``--out`` it writes ``tune_CONFIGS.md`` there (the tuning records of
+``benchmarks/results/tuning/``), headed by the command, commit and date.
 """
 
 import argparse
@@ -28,6 +31,8 @@ from joblib import Parallel, delayed
 
 from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor
 from plyds_sklearn.datasets import lasa_motion_names, load_lasa
+
+from ._provenance import header, provenance
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
 from .lasa import PAPER_MOTIONS
@@ -53,12 +58,13 @@ CONFIGS = {
     "degree_smoothing": [{"alpha": 5, "smoothing_per_demo": 1e-5}, {"alpha": 6},
                          {"alpha": 6, "smoothing_per_demo": 1e-5}],
     # the start regions: the first stretch of each demonstration reflected behind
-    # it (results/tune_lead_in.md: this family at the full weight, and the weights)
+    # it (results/tuning/tune_lead_in.md: this family at the full weight, and the
+    # weights)
     "lead_in": [{"lead_in": 0.05}, {"lead_in": 0.1}, {"lead_in": 0.2}],
-    # the acceleration from rest left out (results/tune_trim_start.md)
+    # the acceleration from rest left out (results/tuning/tune_trim_start.md)
     "trim_start": [{"trim_start": t} for t in (0.0, 0.02, 0.05, 0.1)],
     # the certificate's margin, which bounds the rate of the final approach
-    # from below (one-demo rollouts that end slowly, results/tune_eps.md)
+    # from below (one-demo rollouts that end slowly, results/tuning/tune_eps.md)
     "eps": [{"eps": 0.02}, {"eps": 0.05}],
     "default": [{}],
 }
@@ -148,22 +154,26 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="two folds of one motion")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
+    record = provenance(parser.prog, argv)
     configs = [c for name in args.configs for c in CONFIGS[name]]
     folds = tuning_folds()[:2] if args.quick else tuning_folds()
     results = Parallel(n_jobs=args.n_jobs)(
         delayed(_fold)(*fold, configs) for fold in folds
     )
     report(summarise([row for rows in results for row in rows]), args.out,
-           f"tune_{'_'.join(args.configs)}.md")
+           f"tune_{'_'.join(args.configs)}.md", record)
     return 0
 
 
-def report(table, out, name):
-    """Print a tuning script's table; write it to ``out / name`` when ``out`` is given."""
+def report(table, out, name, record=None):
+    """Print a tuning script's table; write it to ``out / name`` when ``out`` is
+    given, under the provenance header of ``record``
+    (:func:`benchmarks._provenance.provenance`)."""
     print(table)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        (out / name).write_text(table)
+        head = header(record) if record is not None else ""
+        (out / name).write_text(head + table)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,8 @@ LPV-DS fitted on the same data: held-out velocity MSE and rollout relative
 DTW (geometric means of the ratios), and how often the default priors were
 replaced::
 
-    python -m benchmarks.tune_prior_margin [--n-jobs 2] [--out benchmarks/results]
+    python -m benchmarks.tune_prior_margin [--n-jobs 2]
+        [--out benchmarks/results/tuning]
 """
 
 import argparse
@@ -41,6 +42,7 @@ from plyds_sklearn.datasets import load_lasa
 from plyds_sklearn.metrics import paper_mse, reproduction_errors, sample_interval
 
 from .known_systems import make_systems, simulate
+from ._provenance import provenance
 from .tune_defaults import _geo, report, tuning_folds
 
 MARGINS = (0.0, 0.05, 0.1, 0.25, np.inf)
@@ -127,6 +129,7 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="two folds of each set")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
+    record = provenance(parser.prog, argv)
     makers = {"lasa": lasa_sets, "scattered": scattered_sets}
     jobs = []
     for set_name in args.sets:
@@ -135,7 +138,7 @@ def main(argv=None):
             jobs.append(delayed(_evaluate)(set_name, *data))
     results = Parallel(n_jobs=args.n_jobs)(jobs)
     report(summarise([row for rows in results for row in rows]), args.out,
-           "tune_prior_margin.md")
+           "tune_prior_margin.md", record)
     return 0
 
 

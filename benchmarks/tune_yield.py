@@ -4,6 +4,8 @@ Run from the repository root::
 
     python -m benchmarks.tune_yield [--set routes|lasa] [--out FILE]
 
+(the record: ``benchmarks/results/tuning/tune_yield.md``)
+
 ``PolynomialDSRegressor()`` is fitted with its corrective samples yielding
 where another demonstration passes in another direction (the default,
 :func:`plyds_sklearn._core._tube.prior_samples` with ``yield_to_data=True``)
@@ -35,6 +37,7 @@ from plyds_sklearn._core import _tube
 from plyds_sklearn.datasets import lasa_motion_names, load_lasa
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
+from ._provenance import header, provenance
 from .lasa import PAPER_MOTIONS
 from .multi_route import COMPOSED, compose_multi_route
 
@@ -66,6 +69,7 @@ def main(argv=None):
     parser.add_argument("--set", choices=["routes", "lasa"], default="routes")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
+    record = provenance(parser.prog, argv)
     warnings.simplefilter("ignore")
     lines = [f"Corrective samples yielding to other routes, set {args.set!r} "
              "(`python -m benchmarks.tune_yield`).", "",
@@ -99,7 +103,7 @@ def main(argv=None):
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out is not None:
-        args.out.write_text(text)
+        args.out.write_text(header(record) + text)
     return 0
 
 
