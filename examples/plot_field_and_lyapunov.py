@@ -5,7 +5,10 @@ The learned field, its streamlines and the Lyapunov level sets
 A certified field and its Lyapunov function ``V`` side by side: the
 streamlines of ``f`` cross every level set of ``V`` inwards, which is what
 the certificate ``Vdot <= -eps |z|^2`` proves for the whole plane. The second
-panel shows ``Vdot`` itself, negative everywhere but at the attractor.
+panel shows ``Vdot`` itself, negative everywhere but at the attractor. The
+rollouts (red) from the demonstrations' starts run, at the demonstrations'
+time step, for twice the longest demonstration's duration; all end at the
+target.
 """
 
 import matplotlib.pyplot as plt
@@ -20,7 +23,9 @@ model = PolynomialDSRegressor(alpha=3, beta=2).fit(motion.data, motion.target)
 print(model.certificate_.message)
 
 fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
+n_steps = int(np.ceil(2 * max(d.t[-1] for d in motion.demos) / motion.dt))
 plot_field(model, [d.pos for d in motion.demos], ax=left, lyapunov_levels=10,
+           dt=motion.dt, n_steps=n_steps,
            title="CShape: streamlines and level sets of V (beta=2)")
 
 # %%

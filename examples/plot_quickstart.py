@@ -10,6 +10,7 @@ Lyapunov function.
 """
 
 import matplotlib.pyplot as plt
+import numpy as np
 
 from plyds_sklearn import PolynomialDSRegressor
 from plyds_sklearn.datasets import load_lasa
@@ -27,9 +28,13 @@ test_mse = paper_mse(motion.target[~train], model.predict(motion.data[~train]))
 print(f"held-out velocity MSE: {test_mse:.2f} (mm/s)^2")
 
 # %%
-# The learned field, its rollouts and the Lyapunov level sets. Rollouts cap
-# the speed at twice the fastest demonstration, which only rescales time.
+# The learned field, its rollouts and the Lyapunov level sets. The rollouts
+# take the demonstrations' time step for twice the longest demonstration's
+# duration, and cap the speed at twice the fastest demonstration, which only
+# rescales time; every one ends at the target.
+n_steps = int(np.ceil(2 * max(demo.t[-1] for demo in motion.demos) / motion.dt))
 ax = plot_field(model, [demo.pos for demo in motion.demos],
+                dt=motion.dt, n_steps=n_steps,
                 title=f"Sine: certified polynomial field (degree {2 * model.alpha_})")
 plt.show()
 

@@ -26,7 +26,11 @@ for name, model in models.items():
           f"stability rate {stability_rate(model, X, n_starts=100):.2f}")
 
 # %%
-# Rollouts of both fields from a ring of starts around the data.
+# Rollouts of both fields from a ring of starts around the data, for 75 s
+# (14 times the longest demonstration's duration). Every rollout of the
+# certified field reaches the target; 7 of the 16 least-squares rollouts run
+# away instead (drawn up to the plot's edge; they end thousands of mm out),
+# and the other 9 arrive.
 angles = np.linspace(0, 2 * np.pi, 16, endpoint=False)
 starts = 80 * np.column_stack([np.cos(angles), np.sin(angles)])
 fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharex=True, sharey=True)

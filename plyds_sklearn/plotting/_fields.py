@@ -14,7 +14,7 @@ def plot_field(
     *,
     ax=None,
     dt=None,
-    n_steps=2000,
+    n_steps=None,
     margin=0.25,
     grid_size=80,
     lyapunov_levels=8,
@@ -35,10 +35,12 @@ def plot_field(
     ax : matplotlib Axes, default=None
         Where to draw; a new figure if None.
     dt : float, default=None
-        Rollout time step; None picks one that covers the plot in
-        ``n_steps`` steps at the demonstrated speeds.
-    n_steps : int, default=2000
-        Rollout steps.
+        Rollout time step; None picks one that crosses the plot in 500
+        steps at the fastest demonstrated speed.
+    n_steps : int, default=None
+        Rollout steps; None rolls out until every rollout is within 1% of
+        the plot's extent of the attractor (at most 50 000 steps), so that
+        the rollouts drawn end where they converge.
     margin : float, default=0.25
         Fraction of the data range added around it.
     grid_size : int, default=80
@@ -98,8 +100,9 @@ def plot_field(
     if demos:
         starts = np.array([np.asarray(d)[0] for d in demos])
         if dt is None:
-            dt = 2.0 * np.max(high - low) / (estimator.max_demo_speed_ * n_steps)
-        paths = estimator.rollout(starts, dt=dt, n_steps=n_steps)
+            dt = np.max(high - low) / (500 * estimator.max_demo_speed_)
+        paths = (_rollout_until_arrived(estimator, starts, dt, radius=0.01 * np.max(high - low))
+                 if n_steps is None else estimator.rollout(starts, dt=dt, n_steps=n_steps))
         for i, path in enumerate(paths):
             ax.plot(path[:, 0], path[:, 1], color="tab:red", lw=1.6,
                     label="rollouts" if i == 0 else None)
@@ -112,3 +115,16 @@ def plot_field(
     if title:
         ax.set_title(title)
     return ax
+
+
+def _rollout_until_arrived(estimator, starts, dt, *, radius, chunk=1000, max_steps=50_000):
+    # chunks of rollout from where the last one ended, until all are within
+    # radius of the attractor (or max_steps)
+    paths = estimator.rollout(starts, dt=dt, n_steps=chunk)
+    while paths.shape[1] <= max_steps:
+        distance = np.linalg.norm(paths[:, -1] - estimator.attractor_, axis=1)
+        if np.all(distance <= radius):
+            break
+        more = estimator.rollout(paths[:, -1], dt=dt, n_steps=chunk)
+        paths = np.concatenate([paths, more[:, 1:]], axis=1)
+    return paths

@@ -23,6 +23,22 @@ def test_plot_field_draws_everything(spiral_demos):
     assert ax.get_title() == "spiral"
 
 
+def test_plot_field_rolls_out_until_the_rollouts_arrive(lasa):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    motion = lasa("GShape")  # slow near the target: a fixed short horizon stops short
+    model = PolynomialDSRegressor(alpha=2, beta=1).fit(motion.data[::5], motion.target[::5])
+    demos = [d.pos for d in motion.demos]
+    ax = plot_field(model, demos, grid_size=20, lyapunov_levels=0)
+    rollouts = [line.get_xydata() for line in ax.get_lines() if line.get_color() == "tab:red"
+                and len(line.get_xydata()) > len(demos)]
+    extent = np.ptp(np.vstack(demos + [model.attractor_[None]]), axis=0).max() * 1.5
+    ends = np.array([path[-1] for path in rollouts])
+    assert len(rollouts) == len(demos)
+    assert np.linalg.norm(ends - model.attractor_, axis=1).max() <= 0.01 * extent
+
+
 def test_plot_field_rejects_3d():
     rng = np.random.default_rng(0)
     X = rng.normal(size=(60, 3))
