@@ -506,9 +506,10 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         return check_scoring(self, scoring=self.scoring)
 
     def _base_estimator(self):
-        params = {key: getattr(self, key) for key in PolynomialDSRegressor().get_params()
-                  if key not in GRID_KEYS}
-        return PolynomialDSRegressor(**params)
+        # the candidates' estimator: the parameters the two estimators share
+        # as given, the searched ones set per candidate
+        return PolynomialDSRegressor(**{key: getattr(self, key)
+                                        for key in _BasePolynomialDS._parameter_constraints})
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y, sample_weight=None, groups=None):

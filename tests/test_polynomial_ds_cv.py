@@ -344,3 +344,21 @@ def test_held_out_rollout_errors_are_those_of_the_model_rollouts(sine):
             path = m.rollout(demo[0], dt=stride * step, n_steps=2 * (len(reference) - 1),
                              max_speed=np.inf)[0]
             assert error == pytest.approx(relative_dtw_distance(path, reference), rel=1e-9)
+
+
+def test_the_cv_estimator_and_the_base_share_their_parameters():
+    from plyds_sklearn._polynomial_base import _BasePolynomialDS
+    from plyds_sklearn._polynomial_ds_cv import GRID_KEYS
+
+    base = set(PolynomialDSRegressor().get_params())
+    shared = set(_BasePolynomialDS._parameter_constraints)
+    # every parameter of the base is either shared (same name, same constraint)
+    # or searched by the CV estimator (a grid of it)
+    assert base == shared | set(GRID_KEYS)
+    assert shared <= set(PolynomialDSRegressorCV().get_params())
+    for key in shared:
+        assert (PolynomialDSRegressorCV._parameter_constraints[key]
+                == PolynomialDSRegressor._parameter_constraints[key])
+    params = dict(lambda2=1e-3, tube_gain=4.0, eps=5e-3, on_uncertified="warn")
+    candidate = PolynomialDSRegressorCV(**params)._base_estimator()
+    assert {key: candidate.get_params()[key] for key in params} == params
