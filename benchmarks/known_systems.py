@@ -215,10 +215,10 @@ def _random_starts(n, n_dims, rng, min_extent=0.5):
     return np.array(starts)
 
 
-def _settling_time(system, z0, tol=1e-3, t_max=200.0):
-    """The time the trajectory from ``z0`` takes to reach ``|z| = tol``."""
+def _settling_time(system, z0, target_radius=1e-3, t_max=200.0):
+    """The time the trajectory from ``z0`` takes to reach ``|z| = target_radius``."""
     def reached(t, z):
-        return np.linalg.norm(z) - tol
+        return np.linalg.norm(z) - target_radius
     reached.terminal = True
     sol = solve_ivp(lambda t, z: system.field(z[None])[0], (0.0, t_max), z0,
                     method="RK45", rtol=1e-8, atol=1e-10, events=reached)

@@ -24,6 +24,7 @@ Run from the repository root::
 """
 
 import argparse
+import inspect
 import warnings
 from pathlib import Path
 from time import perf_counter
@@ -33,6 +34,7 @@ from joblib import Parallel, delayed
 from sklearn.model_selection import GroupShuffleSplit, cross_validate
 
 from plyds_sklearn.datasets import make_manipulation_demos, manipulation_task_names
+from plyds_sklearn.sim import PandaArm
 from plyds_sklearn.metrics import (
     make_rollout_scorer,
     paper_mse_scorer,
@@ -45,6 +47,7 @@ from .lasa import (DEFAULT_METHODS, METHODS, _certified, _takes_groups, make_met
                    read_rows, summarise, write_csv)
 
 PUSH = (0.0, 0.08, 0.0)  # 8 cm sideways, after 2 s
+ARM_DT = inspect.signature(PandaArm).parameters["dt"].default  # the arm's step (s)
 
 
 def make_estimators(quick):
@@ -64,13 +67,13 @@ def _time_aligned(times, path, demo):
 def arm_figures(model, data, test_demos, *, horizon):
     """Table 1 on the arm: the fitted policy executed closed loop from each
     held-out demonstration's start for ``horizon`` times its duration."""
-    from plyds_sklearn.sim import PandaArm, run_policy
+    from plyds_sklearn.sim import run_policy
 
     model = getattr(model, "best_estimator_", model)
     demos = [data.demos[d] for d in test_demos]
     with PandaArm() as arm:
         plain = [run_policy(model, demo.pos[0], arm=arm, task_map=data.workspace_map,
-                            duration=horizon * (demo.t[-1] - demo.t[0]))
+                            n_steps=round(horizon * (demo.t[-1] - demo.t[0]) / arm.dt))
                  for demo in demos]
     final_mm = 1e3 * np.array([r.final_error for r in plain])
     return {
@@ -85,14 +88,15 @@ def arm_figures(model, data, test_demos, *, horizon):
     }
 
 
-def pushed_figures(model, data, test_demos, *, duration):
-    """The policy on the arm from held-out starts, pushed 8 cm sideways after 2 s."""
-    from plyds_sklearn.sim import PandaArm, Push, run_policy
+def pushed_figures(model, data, test_demos, *, n_steps):
+    """The policy on the arm from held-out starts, pushed 8 cm sideways after 2 s,
+    for ``n_steps`` control steps."""
+    from plyds_sklearn.sim import Push, run_policy
 
     model = getattr(model, "best_estimator_", model)
     with PandaArm() as arm:
         pushed = [run_policy(model, data.demos[d].pos[0], arm=arm,
-                             task_map=data.workspace_map, duration=duration,
+                             task_map=data.workspace_map, n_steps=n_steps,
                              pushes=[Push(time=2.0, displacement=PUSH)])
                   for d in test_demos]
     return {"pushed_recovered": float(np.mean([r.recovered for r in pushed])),
@@ -104,8 +108,8 @@ def _extent_mm(data):
     return float(np.ptp(data.data, axis=0).max())
 
 
-def evaluate(task, method, estimator, data, *, n_splits, n_pushed, push_duration, horizon,
-             seed):
+def evaluate(task, method, estimator, data, *, n_splits, n_pushed, push_n_steps,
+             horizon, seed):
     """Rows of one (task, method), one per split: plain rollouts and the arm
     from every held-out start; pushes on split 0."""
     splitter = GroupShuffleSplit(n_splits=n_splits, test_size=0.3, random_state=seed)
@@ -142,7 +146,7 @@ def evaluate(task, method, estimator, data, *, n_splits, n_pushed, push_duration
             row.update(arm_figures(model, data, test_demos, horizon=horizon))
             if i == 0:
                 row.update(pushed_figures(model, data, test_demos[:n_pushed],
-                                          duration=push_duration))
+                                          n_steps=push_n_steps))
         rows.append(row)
     return rows
 
@@ -173,7 +177,7 @@ def plot_paths(datasets, out, *, quick):
 
     from plyds_sklearn import PolynomialDSRegressor
     from plyds_sklearn.plotting import plot_arm_paths
-    from plyds_sklearn.sim import PandaArm, Push, run_policy
+    from plyds_sklearn.sim import Push, run_policy
 
     fig = plt.figure(figsize=(15, 5))
     with PandaArm() as arm:
@@ -184,7 +188,8 @@ def plot_paths(datasets, out, *, quick):
             model.fit(data.data[train], data.target[train])
             starts = [demo.pos[0] for demo in data.demos[n_train:n_train + 3]]
             rollouts = [run_policy(model, s, arm=arm, task_map=data.workspace_map,
-                                   duration=20.0, pushes=[Push(2.0, PUSH)] if j == 0 else [])
+                                   n_steps=round(20.0 / arm.dt),
+                                   pushes=[Push(2.0, PUSH)] if j == 0 else [])
                         for j, s in enumerate(starts)]
             ax = fig.add_subplot(1, len(datasets), k + 1, projection="3d")
             plot_arm_paths(rollouts, [d.pos for d in data.demos[:10]], ax=ax, title=task)
@@ -211,7 +216,9 @@ def main(argv=None):
                              "held-out demonstration's duration")
     parser.add_argument("--n-pushed", type=int, default=5,
                         help="held-out starts of split 0 run on the arm with a push")
-    parser.add_argument("--push-duration", type=float, default=20.0)
+    parser.add_argument("--push-n-steps", type=int, default=round(20.0 / ARM_DT),
+                        help="control steps of the pushed rollouts (default: 20 s of "
+                             "the arm's)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--n-jobs", type=int, default=1)
     parser.add_argument("--quick", action="store_true",
@@ -224,7 +231,7 @@ def main(argv=None):
     record = provenance(parser.prog, argv)
     if args.quick:
         args.n_demos, args.n_samples, args.n_splits, args.n_pushed = 6, 100, 1, 1
-        args.push_duration = 10.0
+        args.push_n_steps = round(10.0 / ARM_DT)
 
     start = perf_counter()
     if args.from_csv:
@@ -240,7 +247,7 @@ def main(argv=None):
                     for task in args.tasks}
         jobs = [delayed(evaluate)(task, method, estimators[method], datasets[task],
                                   n_splits=args.n_splits, n_pushed=args.n_pushed,
-                                  push_duration=args.push_duration, horizon=args.horizon,
+                                  push_n_steps=args.push_n_steps, horizon=args.horizon,
                                   seed=args.seed)
                 for task in args.tasks for method in args.methods]
         rows = [row for rows in Parallel(n_jobs=args.n_jobs)(jobs) for row in rows]
@@ -268,7 +275,8 @@ def main(argv=None):
             f"to the target (mm); test_worst_final_pct: the largest of a split's, in % of "
             f"the data's extent; fit time in s.\n\n{plain}\n"
             f"## Pushed on the arm (split 0, {args.n_pushed} held-out starts, "
-            f"{args.push_duration:g} s; {PUSH} m after 2 s)\n\n{pushed_table(rows)}")
+            f"{args.push_n_steps} control steps, {args.push_n_steps * ARM_DT:g} s; "
+            f"{PUSH} m after 2 s)\n\n{pushed_table(rows)}")
     (args.out / "manipulation.md").write_text(text)
     print(text)
     figures = [] if args.no_plot else [plot_paths(datasets, args.out, quick=args.quick)]

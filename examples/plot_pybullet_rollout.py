@@ -29,8 +29,9 @@ if arm is not None:
     policy = PolynomialDSRegressor().fit(motion.data, motion.target)
     plane = TaskSpaceMap.lasa()  # the vertical plane x = 0.5 m, 4 mm per mm
     start = motion.demos[0].pos[0]
-    calm = run_policy(policy, start, arm=arm, task_map=plane, duration=8.0)
-    pushed = run_policy(policy, start, arm=arm, task_map=plane, duration=8.0,
+    n_steps = round(8.0 / arm.dt)  # 8 s of the arm's control steps
+    calm = run_policy(policy, start, arm=arm, task_map=plane, n_steps=n_steps)
+    pushed = run_policy(policy, start, arm=arm, task_map=plane, n_steps=n_steps,
                         pushes=[Push(time=1.0, displacement=(0.0, 0.0, 0.1))])
     print(f"final error {1e3 * calm.final_error:.2f} mm; after the push "
           f"{1e3 * pushed.final_error:.2f} mm, recovered {pushed.recovery_time:.2f} s "

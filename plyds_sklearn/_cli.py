@@ -82,8 +82,9 @@ def _build_parser():
                                "fitting one")
     simulate.add_argument("--save-model", default=None,
                           help="pickle the fitted estimator to this file")
-    simulate.add_argument("--duration", type=float, default=None,
-                          help="seconds per rollout (default: 12, 20 for 3-D tasks)")
+    simulate.add_argument("--n-steps", type=int, default=None,
+                          help="control steps per rollout, of the arm's 1/240 s "
+                               "(default: 2880, 12 s; 4800, 20 s, for 3-D tasks)")
     simulate.add_argument("--push", action="store_true",
                           help="push the end effector 8 cm sideways after 1.5 s")
     simulate.add_argument("--obstacle", type=float, nargs="+", default=None,
@@ -184,7 +185,7 @@ def _make_estimator(args):
 
 
 def _load_motion(args):
-    # (data, map to the arm, default duration) or an error message
+    # (data, map to the arm, default n_steps of a rollout) or an error message
     from .datasets import (lasa_motion_names, load_lasa, make_manipulation_demos,
                            manipulation_task_names)
     from .sim import TaskSpaceMap
@@ -194,9 +195,9 @@ def _load_motion(args):
             return None, f"--n-demos must be at least 2; got {args.n_demos}"
         data = make_manipulation_demos(args.motion, n_demos=args.n_demos,
                                        random_state=args.seed)
-        return (data, data.workspace_map, 20.0), None
+        return (data, data.workspace_map, 4800), None  # 20 s at 240 Hz
     if args.motion in lasa_motion_names():
-        return (load_lasa(args.motion), TaskSpaceMap.lasa(), 12.0), None
+        return (load_lasa(args.motion), TaskSpaceMap.lasa(), 2880), None  # 12 s
     names = lasa_motion_names() + manipulation_task_names()
     return None, f"unknown motion {args.motion!r}; valid names are: {', '.join(names)}"
 
@@ -213,8 +214,12 @@ def _run_simulate(args, out=None):
     if error:
         print(f"plyds: {error}", file=sys.stderr)
         return 2
-    data, task_map, duration = loaded
-    duration = args.duration or duration
+    data, task_map, n_steps = loaded
+    if args.n_steps is not None and args.n_steps < 1:
+        print(f"plyds: --n-steps must be at least 1; got {args.n_steps}",
+              file=sys.stderr)
+        return 2
+    n_steps = args.n_steps or n_steps
     n_demos = len(data.demos)
     n_train = args.n_train or max(1, round(0.6 * n_demos))
     if not 1 <= n_train < n_demos:
@@ -266,7 +271,7 @@ def _run_simulate(args, out=None):
     with PandaArm() as arm:
         for i in range(n_train, n_demos):
             result = run_policy(policy, data.demos[i].pos[0], arm=arm, task_map=task_map,
-                                duration=duration, pushes=pushes)
+                                n_steps=n_steps, pushes=pushes)
             rollouts.append(result)
             status = "reached" if result.reached else "NOT reached"
             extra = (f", recovered {result.recovery_time:.2f} s after the push"

@@ -39,7 +39,7 @@ def test_no_command_shows_usage():
 def test_simulate_runs_the_policy_on_the_arm(tmp_path, capsys):
     pytest.importorskip("pybullet")
     out, model, frames = tmp_path / "sim.png", tmp_path / "model.pkl", tmp_path / "frames"
-    assert main(["simulate", "--motion", "Sine", "--n-train", "5", "--duration", "8",
+    assert main(["simulate", "--motion", "Sine", "--n-train", "5", "--n-steps", "1920",
                  "--push", "--out", str(out), "--save-model", str(model),
                  "--frames", str(frames)]) == 0
     text = capsys.readouterr().out
@@ -47,14 +47,14 @@ def test_simulate_runs_the_policy_on_the_arm(tmp_path, capsys):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert len(list(frames.glob("frame_*.png"))) == 12
     # the saved policy is loaded instead of refitted
-    assert main(["simulate", "--motion", "Sine", "--n-train", "5", "--duration", "8",
+    assert main(["simulate", "--motion", "Sine", "--n-train", "5", "--n-steps", "1920",
                  "--model", str(model), "--no-plot"]) == 0
     assert "loaded PolynomialDSRegressor" in capsys.readouterr().out
 
 
 def test_simulate_avoids_an_obstacle(capsys):
     pytest.importorskip("pybullet")
-    assert main(["simulate", "--motion", "Sine", "--n-train", "5", "--duration", "8",
+    assert main(["simulate", "--motion", "Sine", "--n-train", "5", "--n-steps", "1920",
                  "--obstacle", "-35.6", "-6.2", "4", "--no-plot"]) == 0
     text = capsys.readouterr().out
     assert "avoided by a SafetyFilter" in text and text.count("closest to the obstacle") == 2
@@ -77,3 +77,8 @@ def test_simulate_rejects_bad_obstacles(capsys, numbers, message):
 def test_simulate_unknown_motion(capsys):
     assert main(["simulate", "--motion", "Juggling", "--no-plot"]) == 2
     assert "pick_and_place" in capsys.readouterr().err
+
+
+def test_simulate_rejects_a_rollout_without_steps(capsys):
+    assert main(["simulate", "--motion", "Sine", "--n-steps", "-1", "--no-plot"]) == 2
+    assert "--n-steps must be at least 1" in capsys.readouterr().err

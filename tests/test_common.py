@@ -198,6 +198,19 @@ def test_inside_a_pipeline(estimator, demos):
                     atol=1e-9)
 
 
+@pytest.mark.parametrize(
+    "estimator", [est for est in ESTIMATORS if "max_iter" in est.get_params()],
+    ids=lambda est: type(est).__name__)
+def test_max_iter_comes_with_n_iter(estimator, demos):
+    # CONTRIBUTING.md's vocabulary: n_iter_ is the number of iterations run
+    X, y, _ = demos
+    model = clone(estimator).fit(X, y)
+    assert isinstance(model.n_iter_, (int, np.integer))
+    assert 0 <= model.n_iter_ <= estimator.max_iter
+    capped = clone(estimator).set_params(max_iter=1).fit(X, y)
+    assert capped.n_iter_ <= 1
+
+
 @pytest.mark.parametrize("estimator", ESTIMATORS, ids=lambda est: type(est).__name__)
 def test_pickle_round_trip(estimator, demos):
     X, y, _ = demos

@@ -22,7 +22,7 @@ from plyds_sklearn._core._demonstrations import (
     split_at_jumps,
     time_order_consistency,
 )
-from plyds_sklearn._core._targets import axis_time_steps, demonstration_warnings
+from plyds_sklearn._core._targets import axis_sample_intervals, demonstration_warnings
 from plyds_sklearn.datasets import load_lasa
 from plyds_sklearn.exceptions import DemonstrationWarning
 
@@ -150,7 +150,8 @@ def test_recordings_that_stop_short_warn(sine):
 
 def test_a_per_axis_scaler_in_front_warns(sine):
     X, y, _, _ = sine
-    steps = axis_time_steps(StandardScaler().fit_transform(X), y, split_at_jumps(X))
+    steps = axis_sample_intervals(StandardScaler().fit_transform(X), y,
+                                  split_at_jumps(X))
     assert np.nanmax(steps / steps[:, :1]) > 1.25
     pipeline = make_pipeline(StandardScaler(), PolynomialDSRegressor(alpha=1, beta=1))
     with pytest.warns(DemonstrationWarning, match="same units on every axis"):

@@ -107,6 +107,33 @@ def test_reproduction_errors_and_stability_rate(spiral_demos):
     assert stability_rate(model, X, factor=5.0, n_starts=100, random_state=0) == 1.0
 
 
+def test_stability_rate_rollouts_have_dt_and_n_steps(spiral_demos, monkeypatch):
+    X, y, _ = spiral_demos
+    model = PolynomialDSRegressor(alpha=1).fit(X, y)
+    calls, rollout = [], model.rollout
+
+    def recorded(X0, *, dt, n_steps):
+        calls.append((dt, n_steps))
+        return rollout(X0, dt=dt, n_steps=n_steps)
+
+    monkeypatch.setattr(model, "rollout", recorded)
+    # T: 20 times the time to cross the box (factor 3) at the fastest demonstrated speed
+    half = 3.0 * np.ptp(X, axis=0) / 2
+    length = 20.0 * 2 * np.linalg.norm(half) / model.max_demo_speed_
+    assert stability_rate(model, X, n_starts=10, random_state=0) == 1.0
+    stability_rate(model, X, n_starts=10, n_steps=500, random_state=0)
+    stability_rate(model, X, n_starts=10, dt=length / 800, random_state=0)
+    stability_rate(model, X, n_starts=10, n_steps=300, dt=0.01, random_state=0)
+    assert_allclose([dt for dt, _ in calls],
+                    [length / 2000, length / 500, length / 800, 0.01])
+    # n_steps=None: ceil(T / dt), one more than T / dt where the division rounds up
+    assert calls[0][1] in (2000, 2001) and calls[2][1] in (800, 801)
+    assert (calls[1][1], calls[3][1]) == (500, 300)
+    # arrived means within target_radius (units of X) at the end
+    assert stability_rate(model, X, n_starts=10, n_steps=1, target_radius=1e-9,
+                          random_state=0) == 0.0
+
+
 def test_stability_rate_detects_an_unstable_field(spiral_demos):
     X, y, _ = spiral_demos
 

@@ -154,20 +154,20 @@ def test_change_of_units_gives_the_same_field(lasa):
     # relative to the RMS speed); 10x that for the alternation's path.
     # Coefficients are not compared: a near-flat direction of the loss
     # moves them further with no effect on the field.
-    tol = 10 * np.sqrt(SOLVER_TOLERANCE)
+    max_rel = 10 * np.sqrt(SOLVER_TOLERANCE)
     scaled = PolynomialDSRegressor(alpha=2).fit(1000 * X, 1000 * y)
-    assert _rms(scaled.predict(1000 * X) / 1000 - base.predict(X)) < tol * speed
-    assert_allclose(scaled.training_loss_ / 1000**2, base.training_loss_, rtol=tol)
+    assert _rms(scaled.predict(1000 * X) / 1000 - base.predict(X)) < max_rel * speed
+    assert_allclose(scaled.training_loss_ / 1000**2, base.training_loss_, rtol=max_rel)
 
     shift = np.array([120.0, -40.0])
     shifted = PolynomialDSRegressor(alpha=2, attractor=base.attractor_ + shift).fit(
         X + shift, y)
-    assert _rms(shifted.predict(X + shift) - base.predict(X)) < tol * speed
+    assert _rms(shifted.predict(X + shift) - base.predict(X)) < max_rel * speed
     assert_allclose(shifted.predict(shifted.attractor_[None]), 0.0, atol=1e-12)
     # the default target (the mean of the demonstrations' ends) moves with the data
     moved = PolynomialDSRegressor(alpha=2).fit(X + shift, y)
     assert_allclose(moved.attractor_, base.attractor_ + shift)
-    assert _rms(moved.predict(X + shift) - base.predict(X)) < tol * speed
+    assert _rms(moved.predict(X + shift) - base.predict(X)) < max_rel * speed
 
 
 def test_sample_weight_equals_repetition(spiral_demos):
@@ -441,8 +441,8 @@ def test_trim_start_fits_the_demonstrations_without_their_acceleration_from_rest
     reference = PolynomialDSRegressor(alpha=3, trim_start=0.0).fit(X[keep], y[keep])
     assert trimmed.certificate_.verified and reference.certificate_.verified
     assert_allclose(trimmed.axis_scale_, reference.axis_scale_)
-    tol = 10 * np.sqrt(SOLVER_TOLERANCE)  # as for the change of units
-    assert _rms(trimmed.predict(X) - reference.predict(X)) < tol * _rms(y)
+    max_rel = 10 * np.sqrt(SOLVER_TOLERANCE)  # as for the change of units
+    assert _rms(trimmed.predict(X) - reference.predict(X)) < max_rel * _rms(y)
     # and the trim changes the fit: at the trimmed starts the field no longer
     # rests (measured: 20-33% faster)
     untrimmed = PolynomialDSRegressor(alpha=3, trim_start=0.0).fit(X, y)

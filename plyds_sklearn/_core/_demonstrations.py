@@ -101,11 +101,12 @@ def split_at_jumps(X, velocities=None, *, jump_factor=_JUMP_FACTOR):
         power = np.sum(mean_velocity**2, axis=1)
         along = np.sum(step * mean_velocity, axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
-            duration = np.where(power > 0, along / power, np.inf)
+            # the time step each step implies (as sample_interval's, step by step)
+            dt = np.where(power > 0, along / power, np.inf)
             cosine = np.where(power > 0, along / (length * np.sqrt(power)), -1.0)
-        steady = (cosine > 0.5) & np.isfinite(duration)
-        typical_duration = np.median(duration[steady]) if np.any(steady) else 0.0
-        explained = steady & (duration <= 5.0 * typical_duration)
+        steady = (cosine > 0.5) & np.isfinite(dt)
+        typical_dt = np.median(dt[steady]) if np.any(steady) else 0.0
+        explained = steady & (dt <= 5.0 * typical_dt)
         jump &= ~explained
     starts = np.flatnonzero(jump) + 1
     return np.split(np.arange(len(X)), starts)

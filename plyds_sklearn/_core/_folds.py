@@ -12,8 +12,8 @@ from sklearn.model_selection import GroupKFold, check_cv
 
 from ._demonstrations import demonstration_labels, interval_moments, recover_demonstrations
 
-__all__ = ["demonstration_groups", "demonstration_folds", "rank_prior_settings",
-           "sampling_time"]
+__all__ = ["demonstration_groups", "demonstration_folds", "pooled_sample_interval",
+           "rank_prior_settings"]
 
 # rank_prior_settings: the relative gain in held-out rollout error another
 # setting must exceed to replace the default priors (see tune_prior_margin.md)
@@ -97,12 +97,12 @@ def demonstration_folds(X, y, labels, cv):
             for train, test in splitter.split(X, y, groups=labels)]
 
 
-def sampling_time(X, y, labels):
+def pooled_sample_interval(X, y, labels):
     """The typical time step of demonstrations, from their positions and velocities.
 
     :func:`~plyds_sklearn.metrics.sample_interval`'s least-squares estimate
-    with the steps of every demonstration pooled (steps across two
-    demonstrations left out).
+    (which is of one demonstration) with the steps of every demonstration
+    pooled into one estimate (steps across two demonstrations left out).
 
     Parameters
     ----------
@@ -120,7 +120,7 @@ def sampling_time(X, y, labels):
     >>> import numpy as np
     >>> t = np.arange(0, 2, 0.01)[:, None]
     >>> X, y = np.hstack([np.cos(t), np.sin(t)]), np.hstack([-np.sin(t), np.cos(t)])
-    >>> round(sampling_time(X, y, np.zeros(len(t), dtype=int)), 6)
+    >>> round(pooled_sample_interval(X, y, np.zeros(len(t), dtype=int)), 6)
     0.01
     """
     demos, _ = recover_demonstrations(X, y, labels)

@@ -128,7 +128,7 @@ def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed, offset=None, unit=None)
     return paths.transpose(1, 0, 2)
 
 
-def held_out_rollout_errors(coefs, exponents, demos, steps, *, offset, unit, max_speed,
+def held_out_rollout_errors(coefs, exponents, demos, dt, *, offset, unit, max_speed,
                             horizon):
     """Relative DTW of several polynomial fields' rollouts from each demonstration's start.
 
@@ -148,13 +148,13 @@ def held_out_rollout_errors(coefs, exponents, demos, steps, *, offset, unit, max
     exponents : ndarray of shape (n_monomials, n_dims)
     demos : list of ndarray of shape (n_samples_k, n_dims)
         Demonstrated positions, in time order.
-    steps : array-like of shape (n_demos,)
+    dt : array-like of shape (n_demos,)
         Each demonstration's time step.
     offset, unit : ndarray of shape (n_dims,)
     max_speed : float
         Speed limit of the rollouts (units of ``x`` per time).
     horizon : float
-        Rollout duration relative to each demonstration's.
+        Length of each rollout as a multiple of its demonstration's duration.
 
     Returns
     -------
@@ -175,7 +175,7 @@ def held_out_rollout_errors(coefs, exponents, demos, steps, *, offset, unit, max
     strides = [max(1, (len(demo) - 1) // ROLLOUT_POINTS) for demo in demos]
     references = [np.asarray(demo, dtype=float)[::stride]
                   for demo, stride in zip(demos, strides)]
-    steps = np.asarray(steps, dtype=float) * strides
+    steps = np.asarray(dt, dtype=float) * strides
     n_steps = [max(1, int(np.ceil(horizon * (len(ref) - 1)))) for ref in references]
     n_fields, n_demos = len(coefs), len(references)
     # row r of the batch: field r // n_demos from demonstration r % n_demos's start

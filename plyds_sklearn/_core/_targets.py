@@ -12,7 +12,7 @@ import warnings
 
 import numpy as np
 
-__all__ = ["axis_time_steps", "demonstration_warnings", "final_positions",
+__all__ = ["axis_sample_intervals", "demonstration_warnings", "final_positions",
            "resolve_attractor"]
 
 # a demonstration ends "at rest" below this fraction of the fastest speed
@@ -103,7 +103,7 @@ def resolve_attractor(attractor, ends, n_dims):
     return point
 
 
-def axis_time_steps(X, velocities, demos):
+def axis_sample_intervals(X, velocities, demos):
     """The time step implied by each axis of each demonstration.
 
     ``x_{k+1} - x_k = dt (v_k + v_{k+1}) / 2`` holds on every axis with one
@@ -130,9 +130,9 @@ def axis_time_steps(X, velocities, demos):
     >>> import numpy as np
     >>> t = np.linspace(0, 1, 101)[:, None]
     >>> X, V = np.hstack([t, np.sin(t)]), np.hstack([np.ones_like(t), np.cos(t)])
-    >>> axis_time_steps(X, V, [np.arange(101)]).round(6)
+    >>> axis_sample_intervals(X, V, [np.arange(101)]).round(6)
     array([[0.01, 0.01]])
-    >>> axis_time_steps(X * [1, 2], V, [np.arange(101)]).round(6)
+    >>> axis_sample_intervals(X * [1, 2], V, [np.arange(101)]).round(6)
     array([[0.01, 0.02]])
     """
     steps = np.full((len(demos), X.shape[1]), np.nan)
@@ -154,7 +154,7 @@ def demonstration_warnings(X, velocities, demos, attractor):
       slow down (the target is not where the motion stops);
     - demonstrations come to rest away from the attractor;
     - the positions' differences along the demonstrations imply a different
-      time step on different axes (:func:`axis_time_steps`): ``X`` and ``y``
+      time step on different axes (:func:`axis_sample_intervals`): ``X`` and ``y``
       are not in the same units on every axis.
 
     Parameters
@@ -202,7 +202,7 @@ def demonstration_warnings(X, velocities, demos, attractor):
             "extent): a certified field has one equilibrium, so it cannot stop where "
             "they do. Are the demonstrations of one motion, with one target?"
         )
-    steps = axis_time_steps(X, velocities, demos)
+    steps = axis_sample_intervals(X, velocities, demos)
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: too little motion
         positive = np.where(steps > 0, steps, np.nan)

@@ -47,6 +47,7 @@ class BCRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     mlp_ : MLPRegressor
         The fitted network (normalised coordinates).
     n_iter_ : int
+        Epochs run (at most ``max_iter``; fewer when the loss stops improving).
     attractor_, scale_, max_demo_speed_, n_features_in_, feature_names_in_
         As in :class:`~plyds_sklearn.PolynomialDSRegressor`.
 

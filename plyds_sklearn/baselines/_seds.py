@@ -259,6 +259,7 @@ class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         ``V = |z|^2`` (``P = I``) and the eigenvalues of ``A_k + A_k^T``,
         checked after the fit.
     n_iter_ : int
+        Iterations of L-BFGS run (at most ``max_iter``).
     attractor_, scale_, max_demo_speed_, n_features_in_, feature_names_in_
         As in :class:`~plyds_sklearn.PolynomialDSRegressor`.
 

@@ -127,8 +127,8 @@ def scripted_path(task, times, duration, start_offset=None, shape=1.0):
 
 def _record_demo(arm, task, duration, start_offset, shape, n_samples):
     """Track one scripted path on the arm; positions (m) and velocities (m/s)."""
-    n_steps = int(round((duration + _HOLD) / arm.time_step))
-    times = arm.time_step * np.arange(n_steps + 1)
+    n_steps = int(round((duration + _HOLD) / arm.dt))
+    times = arm.dt * np.arange(n_steps + 1)
     reference, reference_velocity = scripted_path(
         task, times, duration, start_offset, shape
     )

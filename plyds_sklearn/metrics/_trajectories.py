@@ -278,7 +278,8 @@ def reproduction_errors(estimator, demos, *, dt, horizon=2.0, max_points=200):
         demonstration's positions and velocities). Each rollout uses its
         demonstration's, so that time alignment and duration are its own.
     horizon : float, default=2.0
-        Rollout duration relative to each demonstration's, at least 1.
+        Length of each rollout as a multiple of its demonstration's duration,
+        at least 1: ``ceil(horizon * (n_points_i - 1))`` steps of its ``dt``.
     max_points : int, default=200
         Subsampling of the DTW.
 
@@ -333,13 +334,15 @@ def reproduction_errors(estimator, demos, *, dt, horizon=2.0, max_points=200):
     return errors
 
 
-def stability_rate(estimator, X, *, factor=3.0, n_starts=200, duration=None, dt=None,
-                   tol=None, random_state=None):
+def stability_rate(estimator, X, *, factor=3.0, n_starts=200, n_steps=None, dt=None,
+                   target_radius=None, random_state=None):
     """Fraction of random starts whose rollouts reach the attractor.
 
     Starts are uniform in a box ``factor`` times the range of ``X`` (same
-    centre). A rollout reaches the attractor when it ends within ``tol`` of
-    it.
+    centre). A rollout reaches the attractor when it ends within
+    ``target_radius`` of it. By default the rollouts last ``T``, 20 times the
+    time to cross the box (its diagonal) at the fastest demonstrated speed,
+    in about 2000 steps.
 
     Parameters
     ----------
@@ -349,13 +352,16 @@ def stability_rate(estimator, X, *, factor=3.0, n_starts=200, duration=None, dt=
         Positions whose range defines the box.
     factor : float, default=3.0
     n_starts : int, default=200
-    duration : float, default=None
-        Rollout time; None means 20 times the time to cross the box at the
-        fastest demonstrated speed.
+    n_steps : int, default=None
+        Number of steps of each rollout; None means enough steps of ``dt``
+        to last ``T``, ``ceil(T / dt)`` (2000, or 2001 where ``T / dt``
+        rounds up, when ``dt`` is None too).
     dt : float, default=None
-        Time step; None means ``duration / 2000``.
-    tol : float, default=None
-        Radius around the attractor; None means 1% of ``estimator.scale_``.
+        Time step; None means ``T / n_steps`` (``T / 2000`` when ``n_steps``
+        is None too).
+    target_radius : float, default=None
+        Distance to the attractor (units of ``X``) that counts as arrived;
+        None means 1% of ``estimator.scale_``.
     random_state : int, RandomState instance or None, default=None
 
     Returns
@@ -378,16 +384,18 @@ def stability_rate(estimator, X, *, factor=3.0, n_starts=200, duration=None, dt=
     low, high = X.min(axis=0), X.max(axis=0)
     center, half = (low + high) / 2, factor * np.maximum(high - low, 1e-12) / 2
     starts = rng.uniform(center - half, center + half, size=(n_starts, X.shape[1]))
-    if duration is None:
-        duration = 20.0 * 2 * np.linalg.norm(half) / estimator.max_demo_speed_
+    # T: 20 times the time to cross the box at the fastest demonstrated speed
+    length = 20.0 * 2 * np.linalg.norm(half) / estimator.max_demo_speed_
     if dt is None:
-        dt = duration / 2000
-    if tol is None:
-        tol = 0.01 * estimator.scale_
+        dt = length / (2000 if n_steps is None else n_steps)
+    if n_steps is None:
+        n_steps = int(np.ceil(length / dt))
+    if target_radius is None:
+        target_radius = 0.01 * estimator.scale_
     with np.errstate(all="ignore"):
-        paths = estimator.rollout(starts, dt=dt, n_steps=int(np.ceil(duration / dt)))
+        paths = estimator.rollout(starts, dt=dt, n_steps=n_steps)
     errors = final_point_error(paths, estimator.attractor_)
-    return float(np.mean(errors < tol))  # NaN (diverged) counts as a failure
+    return float(np.mean(errors < target_radius))  # NaN (diverged) counts as a failure
 
 
 def _fitted_state(estimator):
@@ -462,9 +470,10 @@ def make_rollout_scorer(metric, *, dt="infer", horizon=2.0, max_points=200,
         each demonstration's own, :func:`sample_interval` of its positions
         ``X`` and velocities ``y`` (demonstrations of one data set differ:
         LASA's by up to 23% from their motion's step, and one common value would
-        misalign the time-aligned ``"mse"`` and shorten some horizons).
+        misalign the time-aligned ``"mse"`` and cut some rollouts short).
     horizon : float, default=2.0
-        Rollout duration relative to each demonstration's.
+        Length of each rollout as a multiple of its demonstration's duration
+        (see :func:`reproduction_errors`).
     max_points : int, default=200
     aggregate : {"mean", "max"}, default="mean"
         How the demonstrations' errors make one score: their mean, or the

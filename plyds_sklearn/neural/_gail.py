@@ -9,7 +9,7 @@ from sklearn.utils import check_random_state
 from .._base import DynamicalSystemMixin
 from .._core._scales import rms_speed
 from .._core._demonstrations import demonstration_labels
-from .._core._folds import sampling_time
+from .._core._folds import pooled_sample_interval
 from ..utils._optional import import_optional
 from ..utils._sklearn import Interval, StrOptions, _fit_context
 from ._point_mass import make_point_mass_env
@@ -62,9 +62,11 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     ----------
     n_timesteps : int, default=200_000
         Environment steps of PPO in all (GAIL rounds times PPO's rollout).
-    horizon : int, default=100
-        Steps per episode: the time step is the demonstration's duration
-        divided by it.
+    n_steps : int, default=100
+        Steps per episode of the environment: its time step ``env_dt_`` is
+        the median demonstration's duration divided by it. (Not PPO's own
+        ``n_steps``, its rollout buffer per environment, which is
+        ``max(n_steps, 64)``.)
     n_envs : int, default=4
         Parallel environments (in one process).
     policy_hidden : tuple of int, default=(64, 64)
@@ -98,7 +100,8 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         Bound on each action coordinate (three times the fastest
         demonstrated coordinate, in ``velocity_scale_`` units).
     env_dt_ : float
-        The environment's time step.
+        The environment's time step (time units of the data), the median
+        demonstration's duration divided by ``n_steps``.
     attractor_, scale_, max_demo_speed_, n_features_in_, feature_names_in_
         As in :class:`~plyds_sklearn.PolynomialDSRegressor`.
 
@@ -119,7 +122,7 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
 
     _parameter_constraints = {
         "n_timesteps": [Interval(Integral, 1, None, closed="left")],
-        "horizon": [Interval(Integral, 2, None, closed="left")],
+        "n_steps": [Interval(Integral, 2, None, closed="left")],
         "n_envs": [Interval(Integral, 1, None, closed="left")],
         "policy_hidden": [tuple, list],
         "discriminator_hidden": [tuple, list],
@@ -132,13 +135,13 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         "random_state": ["random_state"],
     }
 
-    def __init__(self, n_timesteps=200_000, *, horizon=100, n_envs=4,
+    def __init__(self, n_timesteps=200_000, *, n_steps=100, n_envs=4,
                  policy_hidden=(64, 64), discriminator_hidden=(256, 256),
                  discriminator_learning_rate=1e-4, n_disc_updates_per_round=2,
                  demo_batch_size=128, gamma=0.99, start_noise=0.02, attractor="auto",
                  random_state=None):
         self.n_timesteps = n_timesteps
-        self.horizon = horizon
+        self.n_steps = n_steps
         self.n_envs = n_envs
         self.policy_hidden = policy_hidden
         self.discriminator_hidden = discriminator_hidden
@@ -182,25 +185,26 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         Z, Zdot, weights, demos = self._validate_demonstrations(X, y)
         labels = demonstration_labels(demos, len(Z))
         starts = np.array([Z[demo[0]] for demo in demos])
-        duration = sampling_time(Z, Zdot, labels) * np.median([len(d) for d in demos])
+        demo_duration = (pooled_sample_interval(Z, Zdot, labels)
+                         * np.median([len(d) for d in demos]))
         self.velocity_scale_ = rms_speed(Zdot, weights)
         actions = Zdot / self.velocity_scale_
         self.action_bound_ = 3.0 * float(np.max(np.abs(actions)))
-        self.env_dt_ = float(duration / self.horizon)
+        self.env_dt_ = float(demo_duration / self.n_steps)
         seed = int(check_random_state(self.random_state).randint(2**31))
         torch.manual_seed(seed)
 
         def make_env():
             return make_point_mass_env(
-                starts, dt=self.env_dt_ * self.velocity_scale_, horizon=self.horizon,
+                starts, dt=self.env_dt_ * self.velocity_scale_, n_steps=self.n_steps,
                 max_speed=self.action_bound_, start_noise=self.start_noise,
             )
 
         venv = DummyVecEnv([make_env] * self.n_envs)
         venv.seed(seed)
-        n_steps = max(self.horizon, 64)
+        ppo_n_steps = max(self.n_steps, 64)  # PPO's rollout buffer per environment
         learner = PPO(
-            "MlpPolicy", venv, n_steps=n_steps, batch_size=64, gamma=self.gamma,
+            "MlpPolicy", venv, n_steps=ppo_n_steps, batch_size=64, gamma=self.gamma,
             seed=seed, verbose=0, device="cpu",
             policy_kwargs={"net_arch": list(self.policy_hidden)},
         )
@@ -215,7 +219,7 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         )
         trainer = GAIL(
             demonstrations=demos, demo_batch_size=min(self.demo_batch_size, len(Z) - 1),
-            gen_replay_buffer_capacity=n_steps * self.n_envs,
+            gen_replay_buffer_capacity=ppo_n_steps * self.n_envs,
             n_disc_updates_per_round=self.n_disc_updates_per_round, venv=venv,
             gen_algo=learner, reward_net=reward_net,
             disc_opt_kwargs={"lr": self.discriminator_learning_rate},

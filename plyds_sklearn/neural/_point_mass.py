@@ -7,11 +7,11 @@ from ..utils._optional import import_optional
 __all__ = ["make_point_mass_env"]
 
 
-def make_point_mass_env(starts, *, dt, horizon, max_speed, start_noise=0.0):
+def make_point_mass_env(starts, *, dt, n_steps, max_speed, start_noise=0.0):
     """A gymnasium environment whose state is a position and action a velocity.
 
     Episodes start at one of ``starts`` (chosen at random, plus Gaussian
-    noise of ``start_noise``), last ``horizon`` steps and have no reward of
+    noise of ``start_noise``), last ``n_steps`` steps and have no reward of
     their own (GAIL supplies it from its discriminator).
 
     Parameters
@@ -20,7 +20,7 @@ def make_point_mass_env(starts, *, dt, horizon, max_speed, start_noise=0.0):
         Start positions.
     dt : float
         Time step.
-    horizon : int
+    n_steps : int
         Steps per episode.
     max_speed : float
         Bound on each action coordinate (the action space is a box).
@@ -58,6 +58,6 @@ def make_point_mass_env(starts, *, dt, horizon, max_speed, start_noise=0.0):
             action = np.clip(np.asarray(action, dtype=np.float32), -max_speed, max_speed)
             self._state = (self._state + dt * action).astype(np.float32)
             self._t += 1
-            return self._state.copy(), 0.0, False, self._t >= horizon, {}
+            return self._state.copy(), 0.0, False, self._t >= n_steps, {}
 
     return PointMassEnv()

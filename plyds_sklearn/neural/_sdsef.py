@@ -72,8 +72,9 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         far from the data ``exp(mlp)`` vanishes in some directions and
         rollouts from there crawl (with the original's floor of ``1e-12``,
         7.5% of 200 starts in a box 3x LASA Angle reached the target within
-        the stability test's horizon, 100% with 0.2); the bound makes the latent distance
-        decrease at least like ``exp(-2 min_speed t)`` everywhere. It also
+        the stability test's rollouts, 100% with 0.2); the bound makes the
+        latent distance decrease at least like ``exp(-2 min_speed t)``
+        everywhere. It also
         keeps the fitted speed above it at the demonstrations' starts, where
         they are at rest. ``1e-12`` is the original work's model.
     learning_rate : float, default=1e-3

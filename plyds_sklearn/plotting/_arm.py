@@ -36,7 +36,7 @@ def plot_arm_paths(rollouts, demos=None, *, ax=None, title=None):
     >>> policy = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target)
     >>> with PandaArm() as arm:
     ...     rollouts = [run_policy(policy, d.pos[0], arm=arm, task_map=TaskSpaceMap.lasa(),
-    ...                            duration=6.0) for d in sine.demos[:2]]
+    ...                            n_steps=1440) for d in sine.demos[:2]]
     >>> ax = plot_arm_paths(rollouts, [d.pos for d in sine.demos], title="Sine on the arm")
     >>> len(ax.get_lines())  # 7 demonstrations, 2 paths and their starts, the target
     12

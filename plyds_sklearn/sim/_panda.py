@@ -32,15 +32,15 @@ class PandaArm:
     """A 7-DoF Franka Panda in a headless (``DIRECT``) PyBullet world.
 
     Joints are driven by PyBullet's velocity motors, with gravity, at
-    ``1 / time_step`` Hz. :meth:`step` turns a task-space velocity of the end
+    ``1 / dt`` Hz. :meth:`step` turns a task-space velocity of the end
     effector into joint velocities (:func:`joint_velocity_command`: damped
     least squares, orientation held, null-space posture, joint position and
     speed limits from the URDF) and advances the physics by one step.
 
     Parameters
     ----------
-    time_step : float, default=1/240
-        Physics and control period (s).
+    dt : float, default=1/240
+        Time step (s) of the physics and of the control.
     orientation_gain : float, default=5.0
         Gain (1/s) of the correction that keeps the gripper pointing down.
     damping : float, default=0.02
@@ -70,11 +70,11 @@ class PandaArm:
     (True, True)
     """
 
-    def __init__(self, *, time_step=1.0 / 240.0, orientation_gain=5.0, damping=0.02,
+    def __init__(self, *, dt=1.0 / 240.0, orientation_gain=5.0, damping=0.02,
                  null_gain=1.0):
-        if not (np.isfinite(time_step) and 0 < time_step <= 0.1):
-            raise ValueError(f"time_step must be in (0, 0.1] s; got {time_step!r}.")
-        self.time_step = float(time_step)
+        if not (np.isfinite(dt) and 0 < dt <= 0.1):
+            raise ValueError(f"dt must be in (0, 0.1] s; got {dt!r}.")
+        self.dt = float(dt)
         self.orientation_gain = float(orientation_gain)
         self.damping = float(damping)
         self.null_gain = float(null_gain)
@@ -86,7 +86,7 @@ class PandaArm:
         p, cid = self._p, self._client
         p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
         p.setGravity(0.0, 0.0, -9.81, physicsClientId=cid)
-        p.setTimeStep(self.time_step, physicsClientId=cid)
+        p.setTimeStep(self.dt, physicsClientId=cid)
         # the floor, for the camera only: it collides with nothing, so a policy
         # whose path dips below z = 0 is not stopped by it
         floor = p.loadURDF("plane.urdf", physicsClientId=cid)
@@ -240,19 +240,19 @@ class PandaArm:
             physicsClientId=self._client,
         )
 
-    def move_to(self, position, *, tol=1e-5, max_iter=100):
+    def move_to(self, position, *, max_error=1e-5, max_iter=100):
         """Place the end effector at ``position`` (gripper down) by inverse kinematics.
 
         The joints are set directly (no physics): PyBullet's IK from the rest
         posture gives a first guess, which Gauss-Newton steps on the position
         and orientation errors (with the controller's damped least squares
-        and joint limits) refine until the position error is below ``tol``.
+        and joint limits) refine until the position error is below ``max_error``.
 
         Parameters
         ----------
         position : array-like of shape (3,)
             Target position (m) in the world frame.
-        tol : float, default=1e-5
+        max_error : float, default=1e-5
             Accepted position error (m).
         max_iter : int, default=100
             Refinement steps before giving up.
@@ -265,7 +265,7 @@ class PandaArm:
         Raises
         ------
         ValueError
-            If the position cannot be reached within ``tol`` with the gripper
+            If the position cannot be reached within ``max_error`` with the gripper
             down (outside the arm's workspace).
         """
         position = np.asarray(position, dtype=float)
@@ -291,7 +291,7 @@ class PandaArm:
             error = float(np.linalg.norm(offset))
             twist = np.concatenate([offset, orientation_error(
                 self.end_effector_orientation(), self.down_orientation_)])
-            if error < tol and np.linalg.norm(twist[3:]) < 1e-3:
+            if error < max_error and np.linalg.norm(twist[3:]) < 1e-3:
                 return error
             q = q + joint_velocity_command(
                 self._jacobian(q), twist, q, lower=self.lower_limits_,

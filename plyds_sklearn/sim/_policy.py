@@ -7,6 +7,7 @@ robot's own state, so tracking errors and pushes are corrected by the policy
 itself, the property a stable dynamical system is learned for.
 """
 
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -105,14 +106,14 @@ class ArmRollout:
         World position (m) of the policy's attractor.
     pushes : tuple of Push
         The perturbations applied.
-    tol : float
+    target_radius : float
         Distance (m) within which the target counts as reached.
     final_error : float
         Distance (m) of the last position from the target.
     reach_time : float
         First time after the last push ends (after 0 with no pushes) from
-        which the end effector stays within ``tol`` of the target until the
-        end; ``nan`` if it never settles.
+        which the end effector stays within ``target_radius`` of the target
+        until the end; ``nan`` if it never settles.
 
     Examples
     --------
@@ -123,7 +124,7 @@ class ArmRollout:
     >>> policy = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target)
     >>> with PandaArm() as arm:
     ...     result = run_policy(policy, sine.demos[0].pos[0], arm=arm,
-    ...                         task_map=TaskSpaceMap.lasa(), duration=8.0,
+    ...                         task_map=TaskSpaceMap.lasa(), n_steps=1920,
     ...                         pushes=[Push(time=1.0, displacement=(0, 0, 0.1))])
     >>> result.recovered, result.position.shape
     (True, (1921, 3))
@@ -137,13 +138,14 @@ class ArmRollout:
     joint_command: np.ndarray
     target: np.ndarray
     pushes: tuple = field(default_factory=tuple)
-    tol: float = 0.01
+    target_radius: float = 0.01
     final_error: float = np.nan
     reach_time: float = np.nan
 
     @property
     def reached(self):
-        """Whether the arm ended, and stayed after the last push, within ``tol``."""
+        """Whether the arm ended, and stayed after the last push, within
+        ``target_radius``."""
         return bool(np.isfinite(self.reach_time))
 
     @property
@@ -153,16 +155,17 @@ class ArmRollout:
 
     @property
     def recovery_time(self):
-        """Time (s) from the end of the last push to settling within ``tol``."""
+        """Time (s) from the end of the last push to settling within
+        ``target_radius``."""
         if not self.pushes:
             return np.nan
         last = max(push.time + push.duration for push in self.pushes)
         return self.reach_time - last
 
 
-def _settling_time(time, distance, tol, after):
-    """First time >= ``after`` from which ``distance`` stays below ``tol``."""
-    outside = np.flatnonzero((distance >= tol) | (time < after))
+def _settling_time(time, distance, target_radius, after):
+    """First time >= ``after`` from which ``distance`` stays below ``target_radius``."""
+    outside = np.flatnonzero((distance >= target_radius) | (time < after))
     if outside.size == 0:
         return float(time[0])
     if outside[-1] == len(time) - 1:
@@ -183,8 +186,8 @@ def _velocity_function(estimator, start):
     return unchecked_velocity(estimator)
 
 
-def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
-               max_speed=None, tol=0.01, obstacles=()):
+def run_policy(estimator, start, *, arm, task_map, n_steps=2400, pushes=(),
+               max_speed=None, target_radius=0.01, obstacles=()):
     """Drive the arm with a fitted velocity field, closed loop, from ``start``.
 
     Parameters
@@ -199,15 +202,16 @@ def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
         The simulated arm; it is moved to ``start`` by inverse kinematics.
     task_map : TaskSpaceMap
         Where the policy's coordinates sit in the workspace.
-    duration : float, default=10.0
-        Length of the rollout (s).
+    n_steps : int, default=2400
+        Number of control steps, each of the arm's time step ``arm.dt``: the
+        default is 10 s at the default ``dt`` of 1/240 s.
     pushes : sequence of Push, default=()
         Perturbations.
     max_speed : float, default=None
         Cap on the commanded speed, in policy units per second; ``None``
         means twice ``estimator.max_demo_speed_`` when the estimator has it,
         no cap otherwise. The cap rescales time only.
-    tol : float, default=0.01
+    target_radius : float, default=0.01
         Distance (m) to the target that counts as reached.
     obstacles : sequence of Obstacle, default=()
         Obstacles in the policy's coordinates: the policy is wrapped in a
@@ -224,7 +228,7 @@ def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
     ------
     ValueError
         If ``start`` does not match the map's dimension or lies outside the
-        arm's workspace.
+        arm's workspace, or ``n_steps`` or ``target_radius`` is not positive.
 
     Examples
     --------
@@ -246,8 +250,11 @@ def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
         raise ValueError(
             f"start has {start.size} coordinates but task_map maps {task_map.n_dims}."
         )
-    if not (np.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration must be a positive number (s); got {duration!r}.")
+    if not (isinstance(n_steps, numbers.Integral) and n_steps >= 1):
+        raise ValueError(f"n_steps must be a positive integer; got {n_steps!r}.")
+    if not (np.isfinite(target_radius) and target_radius > 0):
+        raise ValueError(f"target_radius must be a positive distance (m); "
+                         f"got {target_radius!r}.")
     pushes = tuple(pushes)
     for push in pushes:
         if not isinstance(push, Push):
@@ -266,8 +273,8 @@ def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
                              obstacle.radius * task_map.scale)
     velocity_of = _velocity_function(estimator, start)
     arm.move_to(task_map.to_world(start)[0])
-    n_steps = int(round(duration / arm.time_step))
-    time = arm.time_step * np.arange(n_steps + 1)
+    n_steps = int(n_steps)
+    time = arm.dt * np.arange(n_steps + 1)
     position = np.empty((n_steps + 1, 3))
     joints = np.empty((n_steps + 1, 7))
     command = np.empty((n_steps, 3))
@@ -295,7 +302,8 @@ def run_policy(estimator, start, *, arm, task_map, duration=10.0, pushes=(),
     return ArmRollout(
         time=time, position=position, policy_position=task_map.to_policy(position),
         command=command, joint_positions=joints, joint_command=joint_command,
-        target=task_map.origin.copy(), pushes=pushes, tol=float(tol),
+        target=task_map.origin.copy(), pushes=pushes,
+        target_radius=float(target_radius),
         final_error=float(distance[-1]),
-        reach_time=_settling_time(time, distance, tol, last_push),
+        reach_time=_settling_time(time, distance, target_radius, last_push),
     )

@@ -18,7 +18,7 @@ def trained():
     motion = load_lasa("Angle")
     keep = motion.groups < 2
     X, y = motion.data[keep], motion.target[keep]
-    model = GAILRegressor(n_timesteps=2048, horizon=50, n_envs=2, random_state=0)
+    model = GAILRegressor(n_timesteps=2048, n_steps=50, n_envs=2, random_state=0)
     return motion, X, y, model.fit(X, y)
 
 
@@ -31,12 +31,12 @@ def test_policy_predicts_bounded_velocities(trained):
 
 
 def test_environment_step_covers_a_demonstration(trained):
-    # horizon steps of the environment last as long as a training demonstration
+    # n_steps steps of the environment last as long as a training demonstration
     # (their recorded durations: 2.5 and 3.0 s, sampled 20% apart)
     motion, X, _, model = trained
     durations = [demo.t[-1] - demo.t[0] for demo in motion.demos[:2]]
     assert max(durations) / min(durations) > 1.1
-    assert min(durations) <= model.env_dt_ * model.horizon <= max(durations)
+    assert min(durations) <= model.env_dt_ * model.n_steps <= max(durations)
 
 
 def test_pickled_policy_predicts_without_torch(trained, monkeypatch):

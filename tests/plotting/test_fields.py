@@ -27,7 +27,7 @@ def test_plot_field_rolls_out_until_the_rollouts_arrive(lasa):
     import matplotlib
 
     matplotlib.use("Agg")
-    motion = lasa("GShape")  # slow near the target: a fixed short horizon stops short
+    motion = lasa("GShape")  # slow near the target: a fixed short rollout stops short
     model = PolynomialDSRegressor(alpha=2, beta=1).fit(motion.data[::5], motion.target[::5])
     demos = [d.pos for d in motion.demos]
     ax = plot_field(model, demos, grid_size=20, lyapunov_levels=0)

@@ -110,6 +110,13 @@ def test_push_validation():
         Push(time=1.0, displacement=(0.1, 0.0, 0.0), duration=0.0)
 
 
+def test_arm_time_step_is_dt():
+    with pytest.raises(ValueError, match="dt must be in"):
+        PandaArm(dt=0.0)
+    with PandaArm(dt=0.01) as coarse:
+        assert coarse.dt == 0.01
+
+
 def test_missing_pybullet_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "pybullet", None)
     with pytest.raises(ImportError, match=r"plyds-sklearn\[sim\]"):
@@ -123,6 +130,7 @@ def test_move_to_places_the_gripper_down(arm):
         assert_allclose(arm.end_effector_position(), target, atol=1e-5)
         assert np.linalg.norm(orientation_error(arm.end_effector_orientation(),
                                                 arm.down_orientation_)) < 1e-3
+    assert arm.move_to([0.5, 0.0, 0.3], max_error=1e-3) < 1e-3
     with pytest.raises(ValueError, match="outside its workspace"):
         arm.move_to([2.0, 0.0, 0.3])
 
@@ -186,7 +194,7 @@ def test_lasa_policy_reaches_the_target_from_every_demo_start(arm, sine_policy):
     sine, policy = sine_policy
     for demo in sine.demos:
         result = run_policy(policy, demo.pos[0], arm=arm, task_map=TaskSpaceMap.lasa(),
-                            duration=8.0)
+                            n_steps=1920)  # 8 s at the arm's 240 Hz
         assert result.final_error < 0.01
         assert result.reached
         # it stayed on its plane (x = 0.5 m)
@@ -199,7 +207,7 @@ def test_3d_policy_reaches_the_target_from_every_demo_start(arm, pick_and_place)
     assert policy.certificate_.verified
     for demo in pick_and_place.demos:
         result = run_policy(policy, demo.pos[0], arm=arm,
-                            task_map=pick_and_place.workspace_map, duration=20.0)
+                            task_map=pick_and_place.workspace_map, n_steps=4800)
         assert result.final_error < 0.01, result.final_error
 
 
@@ -216,9 +224,10 @@ def test_arm_avoids_a_ball_on_the_demonstrated_path(arm, sine_policy):
     ball = _ball_on_path(sine.demos)
     lasa_map = TaskSpaceMap.lasa()
     for demo in sine.demos[::3]:
-        plain = run_policy(policy, demo.pos[0], arm=arm, task_map=lasa_map, duration=8.0)
+        plain = run_policy(policy, demo.pos[0], arm=arm, task_map=lasa_map,
+                           n_steps=1920)
         assert ball.barrier(plain.policy_position).min() < 0  # the path runs through it
-        safe = run_policy(policy, demo.pos[0], arm=arm, task_map=lasa_map, duration=8.0,
+        safe = run_policy(policy, demo.pos[0], arm=arm, task_map=lasa_map, n_steps=1920,
                           obstacles=[ball])
         assert ball.barrier(safe.policy_position).min() >= 0
         assert safe.reached
@@ -234,7 +243,7 @@ def test_arm_avoids_a_ball_in_3d(arm, pick_and_place):
     safe = SafetyFilter(policy, [ball], margin=2.0)
     for demo in pick_and_place.demos[:2]:
         result = run_policy(safe, demo.pos[0], arm=arm,
-                            task_map=pick_and_place.workspace_map, duration=20.0)
+                            task_map=pick_and_place.workspace_map, n_steps=4800)
         assert ball.barrier(result.policy_position).min() >= 0
         assert result.final_error < 0.01
 
@@ -251,10 +260,11 @@ def test_thin_3d_demos_fit_through_the_regularised_retry(pick_and_place):
 def test_pushed_rollout_recovers(arm, sine_policy):
     sine, policy = sine_policy
     start = sine.demos[0].pos[0]
-    plain = run_policy(policy, start, arm=arm, task_map=TaskSpaceMap.lasa(), duration=8.0)
+    plain = run_policy(policy, start, arm=arm, task_map=TaskSpaceMap.lasa(),
+                       n_steps=1920)
     push = Push(time=1.0, displacement=(0.0, 0.0, 0.1), duration=0.2)
     pushed = run_policy(policy, start, arm=arm, task_map=TaskSpaceMap.lasa(),
-                        duration=8.0, pushes=[push])
+                        n_steps=1920, pushes=[push])
     # the push really moved the arm off its path ...
     assert np.max(np.linalg.norm(pushed.position - plain.position, axis=1)) > 0.05
     # ... and the policy brought it back
@@ -273,3 +283,27 @@ def test_run_policy_validates_its_input(arm, sine_policy):
     with pytest.raises(TypeError, match="pushes must be Push"):
         run_policy(policy, [1.0, 2.0], arm=arm, task_map=TaskSpaceMap.lasa(),
                    pushes=[(1.0, 0.0, 0.0)])
+    for n_steps in (0, 8.0):  # a count of control steps, not seconds
+        with pytest.raises(ValueError, match="n_steps must be a positive integer"):
+            run_policy(policy, [1.0, 2.0], arm=arm, task_map=TaskSpaceMap.lasa(),
+                       n_steps=n_steps)
+    with pytest.raises(ValueError, match="target_radius must be a positive"):
+        run_policy(policy, [1.0, 2.0], arm=arm, task_map=TaskSpaceMap.lasa(),
+                   target_radius=0.0)
+
+
+def test_rollout_lasts_n_steps_of_the_arm_and_settles_within_target_radius(arm,
+                                                                           sine_policy):
+    sine, policy = sine_policy
+    start = sine.demos[0].pos[0]
+    result = run_policy(policy, start, arm=arm, task_map=TaskSpaceMap.lasa(),
+                        n_steps=480)
+    assert result.position.shape == (481, 3) and result.command.shape == (480, 3)
+    assert_allclose(result.time[-1], 480 * arm.dt)  # 2 s at 1/240 s
+    assert result.target_radius == 0.01
+    # 2 s are too short to settle within 1 cm; twice the final distance counts
+    assert result.final_error > 0.01 and not result.reached
+    radius = 2 * result.final_error
+    wide = run_policy(policy, start, arm=arm, task_map=TaskSpaceMap.lasa(), n_steps=480,
+                      target_radius=radius)
+    assert wide.target_radius == radius and wide.reached
