@@ -23,7 +23,7 @@ import numpy as np
 
 from plyds_sklearn import BCRegressor, LPVDSRegressor, PolynomialDSRegressor, SEDSRegressor
 from plyds_sklearn.datasets import load_lasa
-from plyds_sklearn.metrics import paper_mse
+from plyds_sklearn.metrics import final_point_error, paper_mse
 from plyds_sklearn.plotting import plot_field
 
 motion = load_lasa("GShape")
@@ -50,8 +50,8 @@ for ax, (name, model) in zip(axes, models.items()):
     certificate = getattr(model, "certificate_", None)
     promise = "certified" if certificate is not None and certificate.verified else "no guarantee"
     # the rollouts plot_field draws: how far from the target each one ends
-    ends = model.rollout(starts, dt=motion.dt, n_steps=n_steps)[:, -1]
-    final = np.linalg.norm(ends - model.attractor_, axis=1) / extent
+    paths = model.rollout(starts, dt=motion.dt, n_steps=n_steps)
+    final = final_point_error(paths, model.attractor_) / extent
     arrived = int(np.sum(final < 0.01))
     print(f"{name:7s} fit {seconds:6.2f} s   held-out MSE {mse:7.1f} (mm/s)^2   "
           f"{promise:12s}   {arrived}/{len(starts)} rollouts reach the target, "

@@ -26,7 +26,7 @@ import numpy as np
 
 from plyds_sklearn import PolynomialDSRegressor
 from plyds_sklearn.datasets import load_lasa
-from plyds_sklearn.metrics import paper_mse
+from plyds_sklearn.metrics import final_point_error, paper_mse
 from plyds_sklearn.plotting import plot_field
 
 motion = load_lasa("Sine")
@@ -42,8 +42,8 @@ for ax, (name, params) in zip(axes, settings.items()):
     model = PolynomialDSRegressor(beta=1, **params).fit(X, y)
     mse = paper_mse(motion.target[~one], model.predict(motion.data[~one]))
     # the rollouts plot_field draws: how far from the target each one ends
-    ends = model.rollout(starts, dt=motion.dt, n_steps=n_steps)[:, -1]
-    final = np.linalg.norm(ends - model.attractor_, axis=1) / extent
+    paths = model.rollout(starts, dt=motion.dt, n_steps=n_steps)
+    final = final_point_error(paths, model.attractor_) / extent
     arrived = int(np.sum(final < 0.01))
     print(f"{name:9s}: MSE on the 6 other demonstrations {mse:9.1f} (mm/s)^2, "
           f"smoothing {model.smoothing_:.2g}, certified {model.certificate_.verified}, "
