@@ -30,6 +30,7 @@ import numpy as np
 from joblib import Parallel, delayed
 
 from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor
+from plyds_sklearn._core._tube import default_lead_in, prior_samples
 from plyds_sklearn.datasets import lasa_motion_names, load_lasa
 
 from ._provenance import header, provenance
@@ -63,11 +64,36 @@ CONFIGS = {
     "lead_in": [{"lead_in": 0.05}, {"lead_in": 0.1}, {"lead_in": 0.2}],
     # the acceleration from rest left out (results/tuning/tune_trim_start.md)
     "trim_start": [{"trim_start": t} for t in (0.0, 0.02, 0.05, 0.1)],
+    # the trim's speed threshold per axis extent (the default since a72a558) or
+    # on the speeds in the user's geometry (20 December's morning)
+    "trim_threshold": [{"trim_start": 0.05}, {"trim_start": 0.05, "trim_threshold": "isotropic"}],
     # the certificate's margin, which bounds the rate of the final approach
     # from below (one-demo rollouts that end slowly, results/tuning/tune_eps.md)
     "eps": [{"eps": 0.02}, {"eps": 0.05}],
     "default": [{}],
 }
+
+
+class IsotropicTrimRegressor(PolynomialDSRegressor):
+    """:class:`PolynomialDSRegressor` whose start trim measures its speed
+    threshold on the velocities in the user's geometry, not per axis extent
+    (the comparison ``trim_threshold``)."""
+
+    def _training_data(self, Z, Zdot, weights, demos, *, tube_width, lead_in, trim_start):
+        ratio = self._axis_ratio()
+        if isinstance(lead_in, str):
+            lead_in = default_lead_in(Z.shape[1])
+        X, V, w = prior_samples(Z * ratio, Zdot * ratio, weights, demos,
+                                trim_start=trim_start, lead_in=lead_in,
+                                tube_width=tube_width, tube_gain=self.tube_gain)
+        return X / ratio, V / ratio, w
+
+
+def _estimator(config, n_train):
+    """The estimator of one configuration and fold."""
+    params = _estimator_params(config, n_train)
+    isotropic = params.pop("trim_threshold", None) == "isotropic"
+    return (IsotropicTrimRegressor if isotropic else PolynomialDSRegressor)(**params)
 
 
 def _estimator_params(config, n_train):
@@ -110,8 +136,7 @@ def _fold(motion_name, train, validation, configs):
                             validation, X, y, va)
         rows = []
         for config in configs:
-            model = PolynomialDSRegressor(**_estimator_params(config, len(train)))
-            model.fit(X[tr], y[tr])
+            model = _estimator(config, len(train)).fit(X[tr], y[tr])
             errors = _errors(model, motion, validation, X, y, va)
             rows.append({"config": json.dumps(config), "motion": motion_name,
                          "n_train": len(train), "far": errors["far"],
