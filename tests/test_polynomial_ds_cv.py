@@ -86,7 +86,7 @@ def test_auto_fold_fits_turn_certified_where_the_certificate_binds(sine, monkeyp
     fit, refitted = _polynomial_ds_cv.fit_certified_field, []
 
     def recording(*args, **kwargs):
-        if "features" not in kwargs:  # a fit on all the data, not a fold's
+        if kwargs.get("cache") is None:  # a fit on all the data, not a fold's
             refitted.append(kwargs["smoothing"])
         return fit(*args, **kwargs)
 
