@@ -17,6 +17,7 @@ from ._core._targets import demonstration_warnings, final_positions, resolve_att
 from ._version import __version__
 from .exceptions import DemonstrationWarning
 from .utils._sklearn import check_is_fitted, validate_data
+from .utils._warnings import warn_user
 
 __all__ = ["DynamicalSystemMixin", "check_velocity_shape", "unchecked_velocity"]
 
@@ -113,7 +114,7 @@ class DynamicalSystemMixin:
         # positive: X is not one point
         scale = float(np.max(np.abs(X - attractor)))
         for message in demonstration_warnings(X, y, demos, attractor):
-            warnings.warn(message, DemonstrationWarning, stacklevel=3)
+            warn_user(message, DemonstrationWarning)
         self.attractor_ = attractor
         self.scale_ = scale
         self.max_demo_speed_ = float(speeds.max())

@@ -9,7 +9,6 @@ hyperparameters and calls the numeric core
 (:func:`~plyds_sklearn._core._certified_fit.fit_certified_field`).
 """
 
-import warnings
 from dataclasses import dataclass
 from numbers import Integral, Real
 
@@ -28,6 +27,7 @@ from ._verify import verify_polynomial_certificate
 from ._version import __version__
 from .exceptions import CertificateError
 from .utils._sklearn import Interval, StrOptions, check_is_fitted
+from .utils._warnings import warn_user
 
 __all__ = ["PolynomialLyapunov"]
 
@@ -187,16 +187,15 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             )
             if self.on_uncertified == "raise":
                 raise CertificateError(message)
-            warnings.warn(message, UserWarning, stacklevel=3)
+            warn_user(message, UserWarning)
         elif self.lyapunov == "learned" and result.lyapunov_path.startswith("quadratic"):
-            warnings.warn(
+            warn_user(
                 f"the Lyapunov functions learned from the data left no certifiable "
                 f"field for alpha={alpha}, beta={beta}; fitted from the "
                 "quadratic one with alternating refinement instead "
                 f"(lyapunov_.path == {result.lyapunov_path!r}). The certificate is "
                 "verified.",
                 ConvergenceWarning,
-                stacklevel=3,
             )
         return self
 

@@ -43,6 +43,7 @@ from .utils._sklearn import (
     _fit_context,
     validate_parameter_constraints,
 )
+from .utils._warnings import warn_user
 
 __all__ = ["PolynomialDSRegressorCV"]
 
@@ -679,9 +680,9 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
             if result.certificate.verified:
                 break
         if attempt > 0 and result.certificate.verified:
-            warnings.warn(
+            warn_user(
                 f"the first {attempt} candidate(s) could not be certified on all "
-                f"the data; refitted the next, {params}.", UserWarning, stacklevel=3,
+                f"the data; refitted the next, {params}.", UserWarning,
             )
         self.best_index_ = index
         self.best_score_ = float(self.cv_results_["mean_test_score"][index])

@@ -188,3 +188,19 @@ def test_the_search_warns_once_not_per_fold(sine):
             X[moving], y[moving], groups=groups[moving])
     data_warnings = [w for w in caught if issubclass(w.category, DemonstrationWarning)]
     assert len(data_warnings) == 1 and "do not vanish" in str(data_warnings[0].message)
+
+
+def test_data_warnings_point_at_the_users_fit_call(lasa):
+    # the warning names the line that called fit, not the package's internals
+    from plyds_sklearn import PolynomialDSRegressorCV, SEDSRegressor
+
+    sine = lasa("Sine")
+    X, y = sine.data[::10], sine.target[::10]
+    for estimator in (PolynomialDSRegressor(alpha=1, beta=1, attractor=[30.0, 30.0]),
+                      SEDSRegressor(n_components=2, attractor=[30.0, 30.0]),
+                      PolynomialDSRegressorCV(alphas=[1], betas=[1], smoothings=[1e-5],
+                                              attractor=[30.0, 30.0])):
+        with pytest.warns(DemonstrationWarning) as caught:
+            estimator.fit(X, y)
+        assert {record.filename for record in caught
+                if issubclass(record.category, DemonstrationWarning)} == {__file__}
