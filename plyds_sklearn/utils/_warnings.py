@@ -1,5 +1,6 @@
 """Warnings attributed to the user's line, not to the package's internals."""
 
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -10,8 +11,9 @@ __all__ = ["warn_user"]
 
 # frames in these folders are the package's own or scikit-learn's wrappers
 # (``_fit_context``, the model-selection loops) between the user and the warning
-_INTERNAL = (str(Path(__file__).resolve().parents[1]),
-             str(Path(sklearn.__file__).resolve().parent))
+# (with the separator: a user's "plyds_sklearn_demo/" folder is not internal)
+_INTERNAL = (str(Path(__file__).resolve().parents[1]) + os.sep,
+             str(Path(sklearn.__file__).resolve().parent) + os.sep)
 
 
 def warn_user(message, category=UserWarning):
