@@ -4,11 +4,13 @@ Prints, in one run on this machine (medians of ``--repeats`` runs):
 
 1. per configuration, the certified fit (``PolynomialDSRegressor`` with the
    defaults, or the stated ``alpha``), plain least squares on the same
-   monomial features (``PolynomialFeatures(2 * alpha, include_bias=False) +
+   monomial features (``PolynomialFeatures(2 * alpha - 1, include_bias=False) +
    LinearRegression``), their ratio, and a per-stage profile of one more fit
    (cProfile, cumulative seconds: features, factorisation, V-step, problem
    build, the closed-form elimination of the field's coefficients where the
-   f-step uses it, solve, verification; and the number of conic solves);
+   f-step uses it, solve, the floating-point checks of the search's steps,
+   the exact proof of the pair returned and its share of the fit; and the
+   number of conic solves);
    configurations: LASA Angle (7 x 1000), the same tiled 10x with jitter
    (70 000), and a stable nonlinear system in 2-D..7-D (20 demonstrations x
    200 samples) at alpha 1..3 where the Gram matrix stays small;
@@ -26,7 +28,9 @@ Prints, in one run on this machine (medians of ``--repeats`` runs):
 Targets (issue "Speed"): ratio <= 3 at the defaults on 7 000 and 70 000
 samples, 7-D alpha=2 certified in <= 5 s, the CV search with one prior setting <=
 1 LPV-DS fit, the comparison of prior settings <= 1.5 more (issue "Defaults
-that read the user's data"), the rollout <= 3 s::
+that read the user's data"), the rollout <= 3 s; the exact proof inside ``fit``
+at most 0.5 s on the 2-D default and 2 s on 7-D at alpha=2, and at most 10% of a
+default fit (issue "A proof worth the name")::
 
     python benchmarks/bench_speed.py [--quick] [--repeats 5]
 """
@@ -45,7 +49,7 @@ from sklearn.preprocessing import PolynomialFeatures
 from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor, PolynomialDSRegressorCV
 from plyds_sklearn._core._conic import default_direct_solve_method
 from plyds_sklearn._core._rollout import rk4_rollout
-from plyds_sklearn._core._sos import default_degrees
+from plyds_sklearn._core._sos import default_degrees, field_degree
 from plyds_sklearn.datasets import load_lasa
 
 try:
@@ -61,7 +65,8 @@ STAGES = {
     "build": "build",
     "reduce": "eliminate_coefficients",
     "solve": "_solve_clarabel",
-    "verify": "verify_certificate",
+    "check": "check_decrease_certificate",
+    "exact": "exact_decrease_certificate",
     "tube": "corrective_samples",
     "prior": "curvature_factor",
 }
@@ -111,7 +116,7 @@ def stable_system(n_dims, n_demos=20, n_samples=200, seed=0):
 def fit_row(name, X, y, repeats, **params):
     model = PolynomialDSRegressor(**params)
     alpha, beta = default_degrees(X.shape[1], model.alpha, model.beta)
-    least_squares = make_pipeline(PolynomialFeatures(2 * alpha, include_bias=False),
+    least_squares = make_pipeline(PolynomialFeatures(field_degree(alpha), include_bias=False),
                                   LinearRegression())
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -131,12 +136,14 @@ def fit_row(name, X, y, repeats, **params):
 def print_fit_rows(rows):
     stages = list(STAGES)
     print(f"{'configuration':<24} {'n':>6} {'a,b':>4} {'certified':>10} {'LS':>8} "
-          f"{'ratio':>6} {'ok':>3} {'solves':>6} " + " ".join(f"{s:>8}" for s in stages))
+          f"{'ratio':>6} {'ok':>3} {'solves':>6} " + " ".join(f"{s:>8}" for s in stages)
+          + f" {'exact %':>8}")
     for r in rows:
         print(f"{r['config']:<24} {r['n']:>6} {r['alpha']},{r['beta']:<2} "
               f"{r['certified_s']:>9.3f}s {r['ls_s'] * 1e3:>6.1f}ms {r['ratio']:>6.1f} "
               f"{'yes' if r['verified'] else 'NO':>3} {r['solves']:>6} "
-              + " ".join(f"{r[s]:>7.3f}s" for s in stages))
+              + " ".join(f"{r[s]:>7.3f}s" for s in stages)
+              + f" {100 * r['exact'] / r['certified_s']:>7.1f}%")
 
 
 def main(argv=None):

@@ -103,6 +103,11 @@ def _build_parser():
                           help="PNG of the end-effector paths (default: "
                                "plyds_simulate.png)")
     simulate.add_argument("--no-plot", action="store_true", help="skip the PNG")
+
+    verify = commands.add_parser(
+        "verify", help="re-prove exported policies (JSON from to_dict) in exact "
+                       "arithmetic, with no solver; as python -m plyds_sklearn.verify")
+    verify.add_argument("files", nargs="+", help="JSON files written from to_dict()")
     return parser
 
 
@@ -334,6 +339,10 @@ def main(argv=None):
     np.set_printoptions(precision=4)
     if args.command == "simulate":
         return _run_simulate(args)
+    if args.command == "verify":
+        from .verify import main as verify_main  # noqa: PLC0415
+
+        return verify_main(args.files)
     return _run_fit(args)
 
 

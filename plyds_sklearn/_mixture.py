@@ -18,6 +18,9 @@ import numpy as np
 from scipy.special import logsumexp
 from sklearn.mixture import GaussianMixture
 
+from ._core._exact import exact_quadratic_check
+from ._core._sos import decay_time
+
 __all__ = [
     "QuadraticCertificate",
     "gaussian_log_density",
@@ -130,6 +133,13 @@ class QuadraticCertificate:
     decrease_rate : float
         ``-max(max_eigenvalues)``: ``Vdot(z) <= -decrease_rate |z|^2``.
     message : str
+    proof : {"exact", "floating-point", "none"}, default="floating-point"
+        ``"exact"``: ``P > 0`` and every ``P A_k + A_k^T P < 0`` decided in
+        rational arithmetic on the stored floats
+        (:func:`~plyds_sklearn._core._exact.exact_quadratic_check`);
+        ``"floating-point"``: eigenvalues against a relative tolerance.
+    decay_rate : float, default=0.0
+        A proved ``gamma`` with ``Vdot <= -gamma V`` (exact proofs only).
 
     Examples
     --------
@@ -147,15 +157,25 @@ class QuadraticCertificate:
     max_eigenvalues: np.ndarray
     decrease_rate: float
     message: str
+    proof: str = "floating-point"
+    decay_rate: float = 0.0
+
+    def time_to(self, fraction):
+        """A proved bound on the time for ``V`` to fall to ``fraction`` of its
+        value from any start (see :meth:`plyds_sklearn.Certificate.time_to`)."""
+        return decay_time(self.decay_rate if self.verified else 0.0, fraction)
 
 
-def verify_quadratic_certificate(P, A):
-    """Check ``P > 0`` and ``P A_k + A_k^T P < 0`` for all ``k`` in numpy.
+def verify_quadratic_certificate(P, A, *, exact=True):
+    """Check ``P > 0`` and ``P A_k + A_k^T P < 0`` for all ``k``.
 
     Parameters
     ----------
     P : ndarray of shape (n_dims, n_dims)
     A : ndarray of shape (n_components, n_dims, n_dims)
+    exact : bool, default=True
+        Decide both in exact arithmetic (no tolerance) and prove a decay
+        rate; ``False``: eigenvalues in numpy against ``1e-12`` relative.
 
     Returns
     -------
@@ -168,9 +188,17 @@ def verify_quadratic_certificate(P, A):
     max_eigs = np.array([np.linalg.eigvalsh(M)[-1] for M in sym])
     floor = 1e-12 * max(1.0, float(np.abs(sym).max(initial=0.0)))
     failures = []
-    if p_min <= 1e-12 * max(1.0, float(np.abs(P).max())):
-        failures.append(f"smallest eigenvalue of P is {p_min:.3g}")
-    bad = np.flatnonzero(max_eigs >= -floor)
+    decay = 0.0
+    if exact:
+        lyapunov_ok, decreases, decay = exact_quadratic_check(P, A)
+        if not lyapunov_ok:
+            failures.append(f"P is not positive definite in exact arithmetic "
+                            f"(smallest eigenvalue {p_min:.3g})")
+        bad = np.flatnonzero(~decreases)
+    else:
+        if p_min <= 1e-12 * max(1.0, float(np.abs(P).max())):
+            failures.append(f"smallest eigenvalue of P is {p_min:.3g}")
+        bad = np.flatnonzero(max_eigs >= -floor)
     if bad.size:
         failures.append(
             f"P A_k + A_k^T P is not negative definite for components {bad.tolist()} "
@@ -181,14 +209,17 @@ def verify_quadratic_certificate(P, A):
         message = "not verified: " + "; ".join(failures)
     else:
         message = (
-            f"V = z^T P z >= {p_min:.3g}*|z|^2 and Vdot <= -{rate:.3g}*|z|^2 "
-            f"({len(A)} linear systems)"
+            f"{'exact proof' if exact else 'floating-point check'}: V = z^T P z >= "
+            f"{p_min:.3g}*|z|^2 and Vdot <= -{rate:.3g}*|z|^2 ({len(A)} linear systems)"
         )
+    verified = not failures
     return QuadraticCertificate(
-        verified=not failures,
+        verified=verified,
         lyapunov_matrix=P,
         lyapunov_min_eigenvalue=p_min,
         max_eigenvalues=max_eigs,
         decrease_rate=rate,
         message=message,
+        proof=("exact" if exact else "floating-point") if verified else "none",
+        decay_rate=decay if verified else 0.0,
     )

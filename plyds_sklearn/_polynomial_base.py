@@ -21,7 +21,7 @@ from ._core._demonstrations import canonical_demonstrations
 from ._core._lyapunov import lyapunov_gradients, lyapunov_values
 from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
 from ._core._scales import axis_ratios
-from ._core._sos import unverified_certificate
+from ._core._sos import half_degree_of_field, unverified_certificate
 from ._core._tube import training_samples
 from ._verify import verify_polynomial_certificate
 from ._version import __version__
@@ -328,8 +328,10 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         Returns
         -------
         model : PolynomialDSRegressor
-            Fitted; ``certificate_`` is computed anew by
-            :func:`~plyds_sklearn.verify_certificate`.
+            Fitted; ``certificate_`` is proved anew, in exact arithmetic, by
+            :func:`~plyds_sklearn.verify_certificate` (the floats read from
+            JSON are the exported ones bit for bit, so the proof is of the
+            very model that was exported).
 
         Raises
         ------
@@ -339,6 +341,18 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         CertificateError
             The certificate of the model described does not verify.
         """
+        model = cls._read_export(data)
+        if not model.certificate_.verified:
+            raise CertificateError(
+                f"the exported model's certificate does not verify: "
+                f"{model.certificate_.message}"
+            )
+        return model
+
+    @classmethod
+    def _read_export(cls, data):
+        """:meth:`from_dict` without raising: the model, with ``certificate_``
+        proved anew (exactly) whether or not it verifies."""
         if not isinstance(data, dict) or data.get("format") != (
                 "plyds-sklearn PolynomialDSRegressor"):
             raise ValueError("data is not a PolynomialDSRegressor exported by to_dict().")
@@ -363,7 +377,7 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             exponents=np.asarray(data["lyapunov_exponents"], dtype=int),
             path=str(data["lyapunov_path"]),
         )
-        model.alpha_ = int(model.field_exponents_.sum(axis=1).max()) // 2
+        model.alpha_ = half_degree_of_field(model.field_exponents_)
         model.beta_ = int(model.lyapunov_.exponents.sum(axis=1).max())
         model.smoothing_ = float(data["smoothing"])
         model.training_loss_ = float(data["training_loss"])
@@ -374,11 +388,6 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             "not yet verified", gram=data["decrease_gram"],
             gram_exponents=data["gram_exponents"], eps=data["eps"])
         model.certificate_ = model._verify_certificate()
-        if not model.certificate_.verified:
-            raise CertificateError(
-                f"the exported model's certificate does not verify: "
-                f"{model.certificate_.message}"
-            )
         return model
 
     def lyapunov_value(self, X):
@@ -452,9 +461,9 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
 
 
 
-    def _verify_certificate(self):
+    def _verify_certificate(self, exact=True):
         # the proof re-checked from the fitted coefficients alone (verify_certificate)
-        return verify_polynomial_certificate(self)
+        return verify_polynomial_certificate(self, exact=exact)
 
 
 def _expand_gram(exponents, gram):

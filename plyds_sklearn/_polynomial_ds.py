@@ -24,8 +24,10 @@ class PolynomialDSRegressor(_BasePolynomialDS):
     ----------
     alpha : int or "auto", default="auto"
         Half-degree of the field: each component of ``f`` has all monomials
-        of degree ``1..2*alpha`` (``alpha=5``: degree 10). This is the paper's
-        integer half-degree, not a penalty as in :class:`~sklearn.linear_model.Ridge`.
+        of degree ``1..2*alpha - 1`` (``alpha=5``: degree 9; odd, so that the
+        stability proof can be exact, see Notes). An integer half-degree as
+        in the paper (whose field has degree ``2*alpha``), not a penalty as
+        in :class:`~sklearn.linear_model.Ridge`.
     beta : int or "auto", default="auto"
         Half-degree of the Lyapunov function (``beta=1``: quadratic ``V``,
         ``beta=2``: quartic). Ignored when ``lyapunov="quadratic"``.
@@ -133,7 +135,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         ``z = (x - attractor_) / axis_scale_`` and ``zdot = xdot / axis_scale_``
         (per axis).
     field_exponents_ : ndarray of shape (n_monomials, n_dims)
-        Monomial exponents of ``f`` (all of degree ``1..2*alpha``).
+        Monomial exponents of ``f`` (all of degree ``1..2*alpha - 1``).
     lyapunov_ : PolynomialLyapunov
         The Lyapunov function ``V(z) = m(z)^T Q m(z)``, its basis and how it
         was found (``z`` as for ``coef_``).
@@ -189,14 +191,18 @@ class PolynomialDSRegressor(_BasePolynomialDS):
     coefficient by coefficient (``G >= eps I`` on the linear monomials). It
     gives ``Vdot(z) <= -eps |z|^2`` for every ``z``, hence global asymptotic
     stability by Lyapunov's theorem.
-    ``grad V . f`` has odd degree ``2*alpha + 2*beta - 1``, which no sum of
-    squares has: its top-degree coefficients are matched to zero, which
-    constrains the top-degree terms of ``f`` (they can only move along level
-    sets of ``V``). After every solve the certificate is re-checked in numpy:
-    the mismatch left by the solver is projected out of ``G`` exactly, and
-    ``Q`` and the repaired ``G`` must be positive definite. A fit whose
-    certificate does not verify raises ``CertificateError`` (or warns, see
-    ``on_uncertified``).
+    With ``f`` of odd degree ``2*alpha - 1``, ``grad V . f`` has even degree
+    and every one of its monomials is a product of two monomials of ``w``.
+    After every solve of the search the certificate is checked in floating
+    point; the pair returned is then proved in exact rational arithmetic on
+    the stored floats, with no tolerance: ``p = -grad V . f`` computed
+    exactly, the solver's mismatch moved into ``G`` exactly, and ``Q`` and
+    the repaired ``G`` shown positive definite exactly
+    (``certificate_.proof == "exact"``; the documentation's "What is
+    proved" page). The same proof gives a decay rate ``gamma`` with
+    ``Vdot <= -gamma V`` (``certificate_.decay_rate``, ``time_to``). A fit
+    whose certificate is not proved raises ``CertificateError`` (or warns,
+    see ``on_uncertified``).
 
     The margin on ``G`` is ``eps`` on the linear monomials (hence the bound
     above) and ``1e-2 * eps`` on the others, so ``G`` is positive definite
@@ -213,7 +219,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
     always does, and warns with :class:`~sklearn.exceptions.ConvergenceWarning`.
     Pairs are compared by the f-step's own objective (loss plus penalties).
 
-    Generalisation. A polynomial of degree ``2*alpha`` fitted to thin tubes
+    Generalisation. A polynomial of degree ``2*alpha - 1`` fitted to thin tubes
     of data is free between and beyond them. Three convex priors shape it
     where the data are silent, and none touches the certificate: the
     curvature prior (``smoothing``: the mean of ``|Hess f_i|^2`` over the

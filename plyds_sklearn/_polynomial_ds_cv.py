@@ -31,7 +31,7 @@ from ._core._polynomial import evaluate_monomials, monomial_exponents
 from ._core._rollout import default_max_speed, held_out_rollout_errors
 from ._polynomial_ds import PolynomialDSRegressor
 from ._core._smoothness import curvature_factor, smoothing_box
-from ._core._sos import default_degrees, unverified_certificate
+from ._core._sos import default_degrees, field_degree, unverified_certificate
 from ._core._tube import default_lead_in
 from ._polynomial_base import _BasePolynomialDS
 from .exceptions import CertificateError, DemonstrationWarning
@@ -89,7 +89,7 @@ class _FoldData:
         self.weights = self.weights / self.weights.sum()
         max_alpha = max(c["alpha"] for c in candidates)
         self.features = evaluate_monomials(
-            self.Z, monomial_exponents(self.Z.shape[1], 1, 2 * max_alpha)
+            self.Z, monomial_exponents(self.Z.shape[1], 1, field_degree(max_alpha))
         )
         self.factored_samples = sample_factor(self.features, self.Zdot, self.weights)
         self.curvature = {}  # per alpha, for unconstrained fits (smoothing scales it)
@@ -108,7 +108,7 @@ def _fit_candidate(model, params, data, demos, certified):
     if not certified:
         # the same objective without the decrease condition: one small
         # least-squares solve; stands in for the certified fit when scoring
-        exponents = monomial_exponents(data.Z.shape[1], 1, 2 * params["alpha"])
+        exponents = monomial_exponents(data.Z.shape[1], 1, field_degree(params["alpha"]))
         if params["smoothing"] > 0 and params["alpha"] not in data.curvature:
             data.curvature[params["alpha"]] = curvature_factor(exponents,
                                                                *smoothing_box(data.Z))
@@ -130,6 +130,7 @@ def _fit_candidate(model, params, data, demos, certified):
             data.Z, data.Zdot, sample_weight=data.weights,
             cache=SearchCache(features=data.features, factored_samples=data.factored_samples,
                               lyapunov_starts=data.starts.get(params["beta"])),
+            exact=False,  # a fold's fit is scored, not returned: floating point suffices
             **model._fit_options(params["alpha"], params["beta"], params["smoothing"]),
         )
         model._store_fit(result, params["smoothing"], demos)

@@ -2,8 +2,13 @@
 
 import numpy as np
 
-from ._core._sos import decrease_structure, unverified_certificate
-from ._core._sos import check_decrease_certificate
+from ._core._exact import exact_decrease_certificate
+from ._core._sos import (
+    check_decrease_certificate,
+    decrease_structure,
+    half_degree_of_field,
+    unverified_certificate,
+)
 from .utils._sklearn import check_is_fitted
 
 __all__ = ["verify_certificate", "verify_polynomial_certificate"]
@@ -13,21 +18,24 @@ def _failed(message, exponents):
     return unverified_certificate("not verified: " + message, gram_exponents=exponents)
 
 
-def verify_polynomial_certificate(estimator):
+def verify_polynomial_certificate(estimator, *, exact=True):
     """The check of :func:`verify_certificate` for a fitted polynomial
     estimator (``field_exponents_``, ``coef_``, ``lyapunov_``, ``certificate_``)."""
     field = np.asarray(estimator.field_exponents_)
     basis = np.asarray(estimator.lyapunov_.exponents)
     n_dims = field.shape[1]
-    alpha = int(field.sum(axis=1).max()) // 2
+    alpha = half_degree_of_field(field)
     beta = int(basis.sum(axis=1).max())
-    structure = decrease_structure(n_dims, alpha, beta)
-    # the proof needs the full bases: every monomial of degree 1..2*alpha in
-    # f (none of degree 0, so f(0) = 0) and of degree 1..beta in V
+    # the stored degree, odd or not: a field of even degree (an export of an
+    # older version) leaves top-degree monomials that must be exactly zero
+    degree = int(field.sum(axis=1).max())
+    structure = decrease_structure(n_dims, alpha, beta, top_degree=degree)
+    # the proof needs the full bases: every monomial of degree 1..2*alpha - 1
+    # in f (none of degree 0, so f(0) = 0) and of degree 1..beta in V
     if not (np.array_equal(field, structure.field_exponents)
             and np.array_equal(basis, structure.lyapunov_exponents)):
         return _failed("the monomial bases are not the full bases of a polynomial "
-                       f"field of degree {2 * alpha} and a Lyapunov function of "
+                       f"field of degree {degree} and a Lyapunov function of "
                        f"degree {2 * beta}", structure.gram_exponents)
     gram = np.asarray(estimator.certificate_.gram, dtype=float)
     if gram.shape != (len(structure.gram_exponents),) * 2:
@@ -39,11 +47,14 @@ def verify_polynomial_certificate(estimator):
         return _failed("non-finite coefficients", structure.gram_exponents)
     if not (np.array_equal(Q, Q.T) and np.array_equal(gram, gram.T)):
         return _failed("a Gram matrix is not symmetric", structure.gram_exponents)
-    return check_decrease_certificate(structure, Q, coef, gram, eps=estimator.certificate_.eps)
+    eps = estimator.certificate_.eps
+    if exact:
+        return exact_decrease_certificate(structure, Q, coef, gram, eps=eps)
+    return check_decrease_certificate(structure, Q, coef, gram, eps=eps)
 
 
-def verify_certificate(estimator):
-    """Re-check the stability certificate of a fitted estimator, in numpy.
+def verify_certificate(estimator, *, exact=True):
+    """Re-check the stability certificate of a fitted estimator.
 
     Nothing of the fit is trusted but the model itself: for
     :class:`PolynomialDSRegressor` (and its CV variant) the field's
@@ -51,18 +62,28 @@ def verify_certificate(estimator):
     ``G``. The polynomial identity ``-(grad V . f) = w^T G w`` is rebuilt
     coefficient by coefficient from the coefficients, the mismatch is
     projected out of ``G``, and ``Q`` and the repaired ``G`` must be positive
-    definite (:func:`plyds_sklearn._core._sos.check_decrease_certificate`). A model whose
-    coefficients were edited afterwards is verified only if the edited field
-    is still provably stable with these ``V`` and ``G``. For
-    :class:`SEDSRegressor` (``P = I``) and :class:`LPVDSRegressor` (learned
-    ``P``), ``P A_k + A_k^T P`` must be negative definite for every linear
-    system of the mixture.
+    definite. A model whose coefficients were edited afterwards is verified
+    only if the edited field is still provably stable with these ``V`` and
+    ``G``. For :class:`SEDSRegressor` (``P = I``) and :class:`LPVDSRegressor`
+    (learned ``P``), ``P`` must be positive definite and ``P A_k + A_k^T P``
+    negative definite for every linear system of the mixture.
+
+    With ``exact=True`` (the default, and what ``fit`` does) every step is
+    done in rational arithmetic on the stored floats, with no tolerance
+    anywhere (:func:`plyds_sklearn._core._exact.exact_decrease_certificate`):
+    a verified certificate then proves global asymptotic stability of the
+    polynomial with exactly these coefficients. ``exact=False`` is the
+    floating-point check with a relative tolerance of ``1e-9``
+    (:func:`plyds_sklearn._core._sos.check_decrease_certificate`). The
+    certificate's ``proof`` says which was done.
 
     Parameters
     ----------
     estimator : fitted estimator
         A fitted (or unpickled) ``PolynomialDSRegressor``,
         ``PolynomialDSRegressorCV``, ``SEDSRegressor`` or ``LPVDSRegressor``.
+    exact : bool, default=True
+        Prove in exact arithmetic (milliseconds) or check in floating point.
 
     Returns
     -------
@@ -96,4 +117,4 @@ def verify_certificate(estimator):
             "certified estimators are PolynomialDSRegressor(CV), SEDSRegressor and "
             "LPVDSRegressor."
         )
-    return verify()
+    return verify(exact=exact)

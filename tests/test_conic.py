@@ -78,3 +78,35 @@ def test_unknown_backend():
     builder = _nearest_psd_program(np.eye(2))
     with pytest.raises(ValueError, match="backend"):
         solve_conic(builder.build(), backend="mosek-direct")
+
+
+def test_a_failed_factorisation_is_retried_with_more_regularisation(monkeypatch):
+    # nearly dependent constraints can make Clarabel's KKT factorisation fail
+    # at its default regularisation: the solve is repeated once at 1e-7
+    import clarabel
+
+    real = clarabel.DefaultSolver
+    seen = []
+
+    class FirstSolveFails:
+        def __init__(self, P, q, A, b, cones, settings):
+            seen.append(settings.static_regularization_constant)
+            self.solver = real(P, q, A, b, cones, settings)
+            self.fail = len(seen) == 1
+
+        def solve(self):
+            result = self.solver.solve()
+            if not self.fail:
+                return result
+
+            class Failed:
+                status, x, solve_time, iterations = "NumericalError", None, 0.0, 0
+
+            return Failed()
+
+    monkeypatch.setattr(clarabel, "DefaultSolver", FirstSolveFails)
+    rng = np.random.default_rng(2)
+    M = rng.normal(size=(3, 3))
+    solution = solve_conic(_nearest_psd_program((M + M.T) / 2).build())
+    assert solution.success and solution.retried
+    assert seen[1] == 1e-7 and seen[0] < seen[1]

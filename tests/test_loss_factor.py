@@ -90,7 +90,7 @@ def test_unconstrained_field_minimises_the_objective_a_certified_field_is_held_t
     weights = rng.uniform(0.5, 1.0, size=len(Z))
     weights /= weights.sum()
     output_scale, smoothing = np.array([1.0, 0.5]), 1e-4
-    exponents = monomial_exponents(2, 1, 4)
+    exponents = monomial_exponents(2, 1, 3)  # the field of alpha=2
     loss = field_loss(Z, Zdot, weights, exponents, output_scale=output_scale,
                       smoothing=smoothing)
     coef = unconstrained_coefficients(loss)

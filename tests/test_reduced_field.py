@@ -40,9 +40,10 @@ def _fitter(X, y, alpha, **kwargs):
 
 @pytest.mark.parametrize("output_scale", [None, [1.0, 3.0, 0.5]])
 def test_eliminated_coefficients_give_the_full_programs_optimum(output_scale):
-    X, y = _cubic_system(3)
-    fitter = _fitter(X, y, alpha=3, output_scale=output_scale, smoothing=1e-5)
-    assert fitter.eliminate_coefficients  # 249 coefficients, 190 Gram entries
+    X, y = _cubic_system(4)
+    fitter = _fitter(X, y, alpha=2, output_scale=[1.0, 3.0, 0.5, 2.0] if output_scale else None,
+                     smoothing=1e-5)
+    assert fitter.eliminate_coefficients  # 136 coefficients, 105 Gram entries
     Q = quadratic_lyapunov_gram(fitter.structure.lyapunov_exponents, min_eigenvalue=2e-2)
 
     reduced = fitter.field_step(Q, "reduced")
@@ -76,17 +77,18 @@ def test_fit_with_eliminated_coefficients_matches_the_full_fit(monkeypatch):
 
 
 def test_elimination_is_chosen_where_it_shrinks_the_program():
-    seven = decrease_structure(7, 2, 1)  # 2 303 coefficients, 666 Gram entries
+    seven = decrease_structure(7, 2, 1)  # 833 coefficients, 630 Gram entries
     assert prefer_reduced_program(seven, lambda1=0.0, lambda2=0.0)
     # the elastic net is not a pure least squares in the coefficients
     assert not prefer_reduced_program(seven, lambda1=1e-3, lambda2=0.0)
     assert not prefer_reduced_program(seven, lambda1=0.0, lambda2=1e-3)
-    # 2-D defaults: 130 coefficients, 378 Gram entries
+    # 2-D defaults: 108 coefficients, 378 Gram entries
     assert not prefer_reduced_program(decrease_structure(2, 5, 2), lambda1=0.0, lambda2=0.0)
 
 
 def test_a_singular_factor_keeps_the_full_program():
-    X, y = _cubic_system(3)
-    # three samples for 83 monomials: the loss factor is singular
-    fitter = _fitter(X[:3], y[:3], alpha=3)
+    X, y = _cubic_system(4)
+    # three samples for 34 monomials: the loss factor is singular
+    fitter = _fitter(X[:3], y[:3], alpha=2)
+    assert prefer_reduced_program(fitter.structure, lambda1=0.0, lambda2=0.0)
     assert not fitter.eliminate_coefficients

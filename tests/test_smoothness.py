@@ -85,12 +85,12 @@ def test_smoothing_tames_extrapolation_from_one_demonstration(lasa):
     train, test = motion.groups == 0, motion.groups != 0
     X, y = motion.data[train], motion.target[train]
     # the lead-in prior off: it tames the extrapolation behind the start as well
-    free = PolynomialDSRegressor(alpha=4, smoothing=0, lead_in=0).fit(X, y)
-    smooth = PolynomialDSRegressor(alpha=4, lead_in=0).fit(X, y)
+    free = PolynomialDSRegressor(alpha=5, smoothing=0, lead_in=0).fit(X, y)
+    smooth = PolynomialDSRegressor(alpha=5, lead_in=0).fit(X, y)
     assert free.certificate_.verified and smooth.certificate_.verified
     error_free = paper_mse(motion.target[test], free.predict(motion.data[test]))
     error_smooth = paper_mse(motion.target[test], smooth.predict(motion.data[test]))
-    # measured: 2.2e7 against 4.5e2 (mm/s)^2
+    # measured (degree 9): 3.7e6 against 4.4e2 (mm/s)^2
     assert error_smooth < 1e-2 * error_free
     assert smooth.smoothing_ > 0
 

@@ -50,9 +50,19 @@ def test_gram_map_matches_quadratic_form():
     assert_allclose(_evaluate(s, s.gram_map @ G[rows, cols], Z), expected, rtol=1e-10)
 
 
-def test_gram_basis_stops_below_odd_top_degree():
-    s = decrease_structure(2, alpha=3, beta=2)
-    assert s.gram_exponents.sum(axis=1).max() == 3 + 2 - 1
+@pytest.mark.parametrize("n_dims, alpha, beta", [(1, 1, 1), (2, 3, 2), (3, 2, 1), (7, 2, 1)])
+def test_odd_field_leaves_no_monomial_unmatched(n_dims, alpha, beta):
+    # f of degree 2*alpha - 1: grad V . f has even degree 2*(alpha + beta - 1),
+    # and every one of its monomials is a product w_a w_b
+    s = decrease_structure(n_dims, alpha=alpha, beta=beta)
+    assert s.field_exponents.sum(axis=1).max() == 2 * alpha - 1
+    assert s.gram_exponents.sum(axis=1).max() == alpha + beta - 1
+    assert not s.unmatched.any()
+    assert s.monomials.exponents.sum(axis=1).max() == 2 * (alpha + beta - 1)
+
+
+def test_even_field_leaves_the_odd_top_degree_unmatched():
+    s = decrease_structure(2, alpha=3, beta=2, top_degree=6)
     top = s.monomials.exponents[s.unmatched].sum(axis=1)
     assert set(top.tolist()) == {2 * 3 + 2 * 2 - 1}
 
@@ -98,10 +108,19 @@ def test_indefinite_lyapunov_is_rejected():
     assert "eigenvalue of Q" in cert.message
 
 
+def _even_pair():
+    # the linear pair in a field of degree 2 (the paper's even degree)
+    s = decrease_structure(2, alpha=1, beta=1, top_degree=2)
+    _, Q, C_linear, G = _linear_pair(-np.eye(2))
+    C = np.zeros((s.n_field, 2))
+    C[:2] = C_linear
+    return s, Q, C, G
+
+
 def test_unmatched_top_degree_term_is_rejected():
     # f = -z + (z0^2, 0): grad V . f has a z0^3 term that no SOS in w = z can
     # produce; dropping it (the published code's bug) would "prove" stability
-    s, Q, C, G = _linear_pair(-np.eye(2))
+    s, Q, C, G = _even_pair()
     C[2, 0] = 0.3  # coefficient of z0^2 in f_0
     cert = check_decrease_certificate(s, Q, C, G, eps=1e-2)
     assert not cert.verified

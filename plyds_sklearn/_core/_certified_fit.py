@@ -28,6 +28,7 @@ import numpy as np
 from scipy import linalg, sparse
 
 from ._conic import ProgramBuilder, solve_conic, triangle_indices, triangle_to_matrix
+from ._exact import exact_decrease_certificate
 from ._loss_factor import LossFactor, leading_factor, regression_factor
 from ._lyapunov import (
     lyapunov_data_program,
@@ -247,19 +248,6 @@ def _lift_gram(Q, basis, eps):
     return lifted / np.trace(lifted)
 
 
-def _remove_top_degree(structure, lyapunov_gram, coef):
-    # Project C (min-norm) so the coefficients of grad V . f that no sum of
-    # squares can match are zero up to rounding, not merely to solver tolerance.
-    rows, cols = triangle_indices(lyapunov_gram.shape[0])
-    derivative = structure.derivative_map_for_lyapunov(lyapunov_gram[rows, cols])
-    top = derivative[np.flatnonzero(structure.unmatched)].toarray()
-    if top.shape[0] == 0:
-        return coef
-    c = coef.ravel()
-    correction = np.linalg.lstsq(top, top @ c, rcond=None)[0]
-    return (c - correction).reshape(coef.shape)
-
-
 class FieldLoss(NamedTuple):
     """The f-step's objective for one data set, factored (:func:`field_loss`).
 
@@ -431,9 +419,7 @@ class _Fitter:
             if not solution.success:
                 record["verified"] = False
                 return None
-            coef = _remove_top_degree(
-                self.structure, lyapunov_gram, coefficients(solution.x) * self.speed_scale
-            )
+            coef = coefficients(solution.x) * self.speed_scale
             gram = triangle_to_matrix(
                 builder.block(solution.x, "gram"), self.structure.gram_exponents.shape[0]
             )
@@ -545,6 +531,7 @@ def fit_certified_field(
     output_scale=None,
     smoothing=0.0,
     cache=None,
+    exact=True,
 ):
     """Fit ``zdot = f(z)`` and a Lyapunov function certifying ``z -> 0``.
 
@@ -553,7 +540,7 @@ def fit_certified_field(
     Z, Zdot : ndarray of shape (n_samples, n_dims)
         Positions and velocities in normalised coordinates (attractor at 0).
     alpha, beta : int
-        Half-degrees of ``f`` (degree ``2*alpha``) and ``V`` (``2*beta``).
+        Half-degrees of ``f`` (degree ``2*alpha - 1``) and ``V`` (``2*beta``).
     lyapunov : {"learned", "quadratic"}, default="learned"
         Learn ``Q`` or fix ``V = |z|^2`` (``beta`` is then ignored).
     eps : float, default=1e-2
@@ -580,6 +567,12 @@ def fit_certified_field(
     cache : SearchCache, default=None
         What a search has computed once for these data (features, their
         factor, the data V-steps); ``None``: everything is computed here.
+    exact : bool, default=True
+        Prove the chosen pair in exact arithmetic
+        (:func:`~._exact.exact_decrease_certificate`, milliseconds); the
+        steps of the search are checked in floating point
+        (:func:`~._sos.check_decrease_certificate`). ``False`` (a search's
+        fold fits) keeps the floating-point certificate.
 
     Returns
     -------
@@ -628,10 +621,14 @@ def fit_certified_field(
             f"could not certify stability for alpha={alpha}, beta={beta}: every "
             f"solve failed ({statuses}). Try a smaller alpha or another solver."
         )
+    certificate = chosen.certificate
+    if exact and certificate.verified:
+        certificate = exact_decrease_certificate(
+            structure, chosen.lyapunov_gram, chosen.coef, certificate.gram, eps=eps)
     return CertifiedField(
         coef=chosen.coef,
         lyapunov_gram=chosen.lyapunov_gram,
-        certificate=chosen.certificate,
+        certificate=certificate,
         structure=structure,
         lyapunov_path=chosen.path,
         history=fitter.history,

@@ -13,9 +13,9 @@ loss is ``1/2 |R1^-T M g + Q1^T B|^2`` + const. The program left to the conic
 solver has only the Gram matrix's variables; it has the same optimum.
 
 This pays when the coefficients outnumber the Gram matrix's entries (many
-dimensions at a moderate degree: 7-D at ``alpha=2`` has 2 303 coefficients
-and 666 Gram entries) and costs more than it saves otherwise (2-D at
-``alpha=5``: 130 coefficients, 378 Gram entries), so
+dimensions at a moderate degree: 7-D at ``alpha=2`` has 833 coefficients
+and 630 Gram entries) and costs more than it saves otherwise (2-D at
+``alpha=5``: 108 coefficients, 378 Gram entries), so
 :func:`prefer_reduced_program` decides. It needs a pure least squares with an
 invertible factor: no elastic net, ``R`` well conditioned.
 """

@@ -1,6 +1,6 @@
 """Integration of learned fields, numerically sound far from the data.
 
-A certified polynomial field of degree ``2*alpha`` grows like ``|x|^(2*alpha)``
+A certified polynomial field of degree ``2*alpha - 1`` grows like ``|x|^(2*alpha - 1)``
 away from the demonstrations; fixed-step explicit integration of it blows up
 numerically although the true system converges. The rollouts here integrate
 the speed-limited field ``f(x) * min(1, max_speed / |f(x)|)`` instead: that is

@@ -1,6 +1,6 @@
 """A curvature prior on polynomial fields: exact Hessian energy over a box.
 
-A polynomial of degree ``2*alpha`` fitted to narrow tubes of demonstrations is
+A polynomial of degree ``2*alpha - 1`` fitted to narrow tubes of demonstrations is
 free between and beyond them; a ridge on monomial coefficients is a weak
 prior on the *shape* of the field. The prior here is the mean squared
 Frobenius norm of the Hessian of every component of ``f`` over a box ``B``

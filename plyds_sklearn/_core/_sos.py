@@ -4,7 +4,8 @@ Notation (normalised coordinates ``z``; the Theory page of the documentation
 states the formulation and what the check proves):
 
 - field ``f_i(z) = sum_k C[k, i] z^phi_k``, ``phi`` = all monomials of degree
-  ``1..2*alpha`` (no constant term, so ``f(0) = 0`` exactly);
+  ``1..2*alpha - 1`` (:func:`field_degree`; no constant term, so ``f(0) = 0``
+  exactly);
 - Lyapunov candidate ``V(z) = m(z)^T Q m(z)``, ``m`` = monomials of degree
   ``1..beta``;
 - decrease certificate ``-(grad V . f)(z) = w(z)^T G w(z)`` with
@@ -14,14 +15,15 @@ states the formulation and what the check proves):
   definite (robust to solver tolerance) without demanding a fast decrease
   far away.
 
-Why ``w`` stops at degree ``alpha + beta - 1``: ``grad V . f`` has odd degree
-``2*alpha + 2*beta - 1``. A sum of squares has even degree and the top-degree
-terms of its squares cannot cancel, so a Gram matrix on the degree
-``alpha + beta`` monomials would have to vanish there; dropping them loses no
-feasible certificate and keeps the semidefinite program strictly feasible.
-The odd top-degree coefficients of ``grad V . f`` are not dropped: they are
-matched against zero (``unmatched`` rows below), which constrains the top
-degree of ``f`` to be "rotational" with respect to ``V``.
+Why the field has odd degree: ``grad V`` has odd degree ``2*beta - 1``, so
+``grad V . f`` has even degree ``2*alpha + 2*beta - 2`` and every one of its
+monomials is a product ``w_a w_b``: each coefficient has a partner in the
+Gram matrix, and a proof can be completed exactly from floating-point
+coefficients (:mod:`._exact`). A field of even degree ``2*alpha`` (the
+paper's) makes ``grad V . f`` of odd degree, whose top coefficients no sum of
+squares can match: they must vanish, which floating point achieves only to
+rounding, and any nonzero one makes ``Vdot > 0`` far enough out (the proof
+then holds in a ball only).
 
 With these margins ``Vdot(z) <= -eps |z|^2`` for every ``z``; with ``Q >= eps I``,
 ``V(z) >= eps |z|^2`` is positive definite and radially unbounded, and
@@ -40,11 +42,14 @@ from ._polynomial import MonomialIndex, monomial_exponents
 __all__ = [
     "Certificate",
     "default_degrees",
+    "field_degree",
+    "half_degree_of_field",
     "DecreaseStructure",
     "decrease_structure",
     "gram_margins",
     "unverified_certificate",
     "check_decrease_certificate",
+    "decay_time",
 ]
 
 # margin of G on monomials of degree >= 2, relative to eps. The verification
@@ -88,6 +93,25 @@ def default_degrees(n_dims, alpha="auto", beta="auto"):
     return tuple(int(v) for v in pairs[-1])
 
 
+def field_degree(alpha):
+    """Degree of the certified field for the half-degree ``alpha``: ``2*alpha - 1``.
+
+    Odd, so that ``grad V . f`` has even degree and the decrease identity
+    can hold exactly (see the module docstring).
+
+    Examples
+    --------
+    >>> [field_degree(a) for a in (1, 3, 5)]
+    [1, 5, 9]
+    """
+    return 2 * int(alpha) - 1
+
+
+def half_degree_of_field(field_exponents):
+    """The ``alpha`` whose :func:`field_degree` is the exponents' top degree."""
+    return (int(np.asarray(field_exponents).sum(axis=1).max()) + 1) // 2
+
+
 @dataclass(frozen=True, eq=False)
 class DecreaseStructure:
     """Index bookkeeping of the decrease condition for one ``(n_dims, alpha, beta)``.
@@ -95,7 +119,7 @@ class DecreaseStructure:
     Attributes
     ----------
     field_exponents : ndarray of shape (n_field, n_dims)
-        Monomials of each component of ``f`` (degree ``1..2*alpha``).
+        Monomials of each component of ``f`` (degree ``1..2*alpha - 1``).
     lyapunov_exponents : ndarray of shape (n_lyap, n_dims)
         Basis ``m`` of ``V = m^T Q m`` (degree ``1..beta``).
     gram_exponents : ndarray of shape (n_gram, n_dims)
@@ -103,8 +127,9 @@ class DecreaseStructure:
     monomials : MonomialIndex
         Every monomial of either side of the coefficient matching.
     unmatched : ndarray of bool, shape (n_monomials,)
-        Monomials of ``grad V . f`` that ``w^T G w`` cannot produce (the odd
-        top degree): their coefficients are constrained to zero.
+        Monomials of ``grad V . f`` that ``w^T G w`` cannot produce: none, for
+        a field of odd degree (a test keeps it so); a check requires their
+        coefficients to vanish.
     gram_map : sparse matrix of shape (n_monomials, n_gram_tri)
         Coefficients of ``w^T G w`` from the upper triangle of ``G``.
     pair_counts : ndarray of shape (n_monomials,)
@@ -170,16 +195,29 @@ def _gram_products(exponents):
 
 
 @lru_cache(maxsize=64)
-def decrease_structure(n_dims, alpha, beta):
+def decrease_structure(n_dims, alpha, beta, top_degree=None):
     """The :class:`DecreaseStructure` of ``(n_dims, alpha, beta)`` (cached).
+
+    Parameters
+    ----------
+    n_dims, alpha, beta : int
+    top_degree : int, default=None
+        Degree of the field; ``None`` is :func:`field_degree` ``(alpha)``.
+        An even degree (the paper's ``2*alpha``) leaves the odd top-degree
+        monomials of ``grad V . f`` unmatched: the verifier reads models of
+        that form (exports of version 0.1), and rejects them unless
+        those coefficients are exactly zero.
 
     Examples
     --------
     >>> s = decrease_structure(2, alpha=3, beta=1)
-    >>> s.field_exponents.shape, s.gram_exponents.shape
-    ((27, 2), (9, 2))
+    >>> s.field_exponents.shape, s.gram_exponents.shape, int(s.unmatched.sum())
+    ((20, 2), (9, 2), 0)
+    >>> int(decrease_structure(2, alpha=3, beta=1, top_degree=6).unmatched.sum())
+    8
     """
-    field = monomial_exponents(n_dims, 1, 2 * alpha)
+    top_degree = field_degree(alpha) if top_degree is None else int(top_degree)
+    field = monomial_exponents(n_dims, 1, top_degree)
     lyap = monomial_exponents(n_dims, 1, beta)
     gram = monomial_exponents(n_dims, 1, alpha + beta - 1)
 
@@ -259,6 +297,17 @@ class Certificate:
         Margin the program was solved with.
     message : str
         A sentence saying what passed or failed.
+    proof : {"exact", "floating-point", "none"}, default="floating-point"
+        What kind of proof ``verified`` rests on: ``"exact"``, every step in
+        rational arithmetic with no tolerance (:mod:`._exact`; what ``fit``
+        and :func:`~plyds_sklearn.verify_certificate` do);
+        ``"floating-point"``, eigenvalues and residuals computed in floats
+        against a relative tolerance (:func:`check_decrease_certificate`, the
+        check after each solve of a search); ``"none"``, nothing was proved.
+    decay_rate : float, default=0.0
+        A proved ``gamma >= 0`` with ``Vdot <= -gamma V`` everywhere, so
+        ``V(x(t)) <= V(x(0)) exp(-gamma t)`` (``t`` in the time units of the
+        data); see :meth:`time_to`. Zero when not proved (or not computed).
 
     Examples
     --------
@@ -280,6 +329,40 @@ class Certificate:
     gram_exponents: np.ndarray
     eps: float
     message: str
+    proof: str = "floating-point"
+    decay_rate: float = 0.0
+
+    def time_to(self, fraction):
+        """A proved bound on the time for ``V`` to fall to ``fraction`` of its value.
+
+        From ``Vdot <= -decay_rate * V``: ``V(x(t)) <= fraction * V(x(0))``
+        for every start ``x(0)`` once ``t >= log(1 / fraction) / decay_rate``
+        (in the time units of the data). The bound is rounded up.
+
+        Parameters
+        ----------
+        fraction : float in (0, 1)
+
+        Returns
+        -------
+        time : float
+            ``inf`` when no decay rate is proved.
+        """
+        return decay_time(self.decay_rate if self.verified else 0.0, fraction)
+
+
+def decay_time(decay_rate, fraction):
+    """``log(1 / fraction) / decay_rate``, rounded up; ``inf`` for no rate.
+
+    The time after which ``V <= fraction * V(start)`` when ``Vdot <= -decay_rate V``.
+    """
+    fraction = float(fraction)
+    if not 0.0 < fraction < 1.0:
+        raise ValueError(f"fraction must be in (0, 1), got {fraction!r}.")
+    if not decay_rate > 0:
+        return float("inf")
+    # one part in 1e12 up covers the rounding of log and of the division
+    return float(np.log(1.0 / fraction) / decay_rate) * (1.0 + 1e-12)
 
 
 def unverified_certificate(message, *, gram=None, gram_exponents=None, eps=float("nan")):
@@ -291,7 +374,7 @@ def unverified_certificate(message, *, gram=None, gram_exponents=None, eps=float
         gram=np.zeros((0, 0)) if gram is None else np.asarray(gram, dtype=float),
         gram_exponents=np.zeros((0, 0), dtype=int) if gram_exponents is None
         else np.asarray(gram_exponents, dtype=int),
-        eps=float(eps), message=message,
+        eps=float(eps), message=message, proof="none",
     )
 
 
@@ -380,6 +463,7 @@ def check_decrease_certificate(structure, lyapunov_gram, coef, gram, *, eps, rto
         gram_exponents=structure.gram_exponents,
         eps=float(eps),
         message=message,
+        proof="floating-point" if verified else "none",
     )
 
 

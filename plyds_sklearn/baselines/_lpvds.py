@@ -259,9 +259,9 @@ class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             raise CertificateError(f"LPV-DS fit is not certified: {self.certificate_.message}")
         return self
 
-    def _verify_certificate(self):
+    def _verify_certificate(self, exact=True):
         # P A_k + A_k^T P negative definite for every linear system (verify_certificate)
-        return verify_quadratic_certificate(self.lyapunov_matrix_, self.A_)
+        return verify_quadratic_certificate(self.lyapunov_matrix_, self.A_, exact=exact)
 
     def _normalised_velocity(self, Z):
         chols = np.linalg.cholesky(self.covariances_)

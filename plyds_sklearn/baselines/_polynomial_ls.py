@@ -8,6 +8,7 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import PolynomialFeatures
 
 from .._base import DynamicalSystemMixin
+from .._core._sos import field_degree
 from ..utils._sklearn import Interval, StrOptions, _fit_context
 
 __all__ = ["PolynomialLSRegressor"]
@@ -17,7 +18,7 @@ class PolynomialLSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     """Polynomial velocity field fitted by plain least squares, with no stability.
 
     The same monomials as :class:`~plyds_sklearn.PolynomialDSRegressor`
-    (degrees ``1..2*alpha``, no constant term, so the attractor is a fixed
+    (degrees ``1..2*alpha - 1``, no constant term, so the attractor is a fixed
     point) in the same normalised coordinates, fitted without the Lyapunov
     constraint: the ablation that shows what the certificate costs in
     accuracy and buys in stability.
@@ -28,7 +29,7 @@ class PolynomialLSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     Parameters
     ----------
     alpha : int, default=3
-        Half-degree of the field (degree ``2*alpha``).
+        Half-degree of the field (degree ``2*alpha - 1``, as the certified field's).
     attractor : "auto", array-like of shape (n_dims,) or None, default="auto"
         The target, in the units of ``X``: ``"auto"`` is the mean of the
         demonstrations' final positions, an array is used as given, ``None``
@@ -51,7 +52,7 @@ class PolynomialLSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
     >>> import numpy as np
     >>> from plyds_sklearn.baselines import PolynomialLSRegressor
     >>> X = np.random.default_rng(0).uniform(-1, 1, size=(200, 2))
-    >>> model = PolynomialLSRegressor(alpha=1, attractor=[0.0, 0.0]).fit(X, -X + X**2)
+    >>> model = PolynomialLSRegressor(alpha=2, attractor=[0.0, 0.0]).fit(X, -X + X**2)
     >>> bool(np.allclose(model.predict(X), -X + X**2))
     True
     """
@@ -86,7 +87,7 @@ class PolynomialLSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator)
         """
         Z, Zdot, weights, _ = self._validate_demonstrations(X, y, sample_weight, groups)
         self.model_ = make_pipeline(
-            PolynomialFeatures(2 * self.alpha, include_bias=False),
+            PolynomialFeatures(field_degree(self.alpha), include_bias=False),
             LinearRegression(fit_intercept=False),
         ).fit(Z, Zdot, linearregression__sample_weight=weights)
         return self

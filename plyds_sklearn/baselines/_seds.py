@@ -359,9 +359,9 @@ class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             raise CertificateError(f"SEDS fit is not certified: {self.certificate_.message}")
         return self
 
-    def _verify_certificate(self):
+    def _verify_certificate(self, exact=True):
         # A_k + A_k^T negative definite for every linear system (verify_certificate)
-        return verify_quadratic_certificate(np.eye(self.A_.shape[1]), self.A_)
+        return verify_quadratic_certificate(np.eye(self.A_.shape[1]), self.A_, exact=exact)
 
     def _normalised_velocity(self, Z):
         chols = np.linalg.cholesky(self.covariances_)

@@ -15,7 +15,6 @@ from plyds_sklearn.sim import (
     run_policy,
 )
 
-from conftest import NO_PRIORS
 
 pybullet = pytest.importorskip("pybullet")
 
@@ -246,15 +245,6 @@ def test_arm_avoids_a_ball_in_3d(arm, pick_and_place):
                             task_map=pick_and_place.workspace_map, n_steps=4800)
         assert ball.barrier(result.policy_position).min() >= 0
         assert result.final_error < 0.01
-
-
-def test_thin_3d_demos_fit_through_the_regularised_retry(pick_and_place):
-    # degree 6 on four thin 3-D paths: Clarabel's first factorisation fails
-    # (without the priors, which regularise the problem enough to need no retry)
-    policy = PolynomialDSRegressor(alpha=3, beta=1, **NO_PRIORS).fit(
-        pick_and_place.data, pick_and_place.target)
-    assert policy.certificate_.verified
-    assert any(record["retried"] for record in policy.fit_history_)
 
 
 def test_pushed_rollout_recovers(arm, sine_policy):
