@@ -27,6 +27,8 @@ from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor, PolynomialDSReg
 from plyds_sklearn.datasets import make_manipulation_demos, manipulation_task_names
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
+from .tune_defaults import with_decay_rate
+
 TUNING_SEED = 1  # the benchmark's demonstrations are recorded with seed 0
 CONFIGS = {
     "degree": [{"alpha": 3, "beta": 2, "lead_in": 0.1}, {"alpha": 3, "beta": 2, "lead_in": 0.0},
@@ -63,6 +65,8 @@ CONFIGS = {
                                      "trim_starts": [0.05, 0.1, 0.2, 0.3],
                                      "smoothings": [1e-6]}}],
     "default": [{}],
+    # the proved decay Vdot <= -gamma V (tune_defaults' "decay")
+    "decay": [{"decay_per_duration": c} for c in (0.0, 0.3, 1.0, 2.0, 4.0)],
     # the search offered no trim at all too (each demonstration's own time step)
     "search_trim_none": [{"search": {"scoring": "rollout_mse", "trim_starts": [0.02, 0.05, 0.1],
                                      "smoothings": [1e-6]}},
@@ -89,7 +93,8 @@ def _split(task, split, configs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for config in [None, *configs]:
-            model = _estimator(config)
+            model = _estimator(None if config is None else with_decay_rate(
+                config, data.data[train], data.target[train], data.groups[train]))
             # the search's folds are whole demonstrations
             groups = ({"groups": data.groups[train]}
                       if isinstance(model, PolynomialDSRegressorCV) else {})

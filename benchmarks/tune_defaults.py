@@ -30,6 +30,7 @@ import numpy as np
 from joblib import Parallel, delayed
 
 from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor
+from plyds_sklearn._core._scales import default_decay_rate
 from plyds_sklearn._core._tube import default_lead_in, prior_samples
 from plyds_sklearn.datasets import lasa_motion_names, load_lasa
 
@@ -70,6 +71,9 @@ CONFIGS = {
     # the certificate's margin, which bounds the rate of the final approach
     # from below (one-demo rollouts that end slowly, results/tuning/tune_eps.md)
     "eps": [{"eps": 0.02}, {"eps": 0.05}],
+    # the proved decay Vdot <= -gamma V, gamma = c / the demonstrations' typical
+    # duration (decay_rate="auto" is DECAY_PER_DURATION / that duration)
+    "decay": [{"decay_per_duration": c} for c in (0.0, 0.3, 1.0, 2.0, 4.0)],
     "default": [{}],
 }
 
@@ -87,6 +91,18 @@ class IsotropicTrimRegressor(PolynomialDSRegressor):
                                 trim_start=trim_start, lead_in=lead_in,
                                 tube_width=tube_width, tube_gain=self.tube_gain)
         return X / ratio, V / ratio, w
+
+
+def with_decay_rate(config, X, y, groups):
+    """``config`` with ``decay_per_duration: c`` replaced by ``decay_rate`` =
+    ``c`` over the training demonstrations' typical duration (what
+    ``decay_rate="auto"`` computes for ``c = DECAY_PER_DURATION``)."""
+    config = dict(config)
+    per_duration = config.pop("decay_per_duration", None)
+    if per_duration is not None:
+        demos = [np.flatnonzero(groups == g) for g in np.unique(groups)]
+        config["decay_rate"] = default_decay_rate(X, y, demos, per_duration=per_duration)
+    return config
 
 
 def _estimator(config, n_train):
@@ -136,7 +152,8 @@ def _fold(motion_name, train, validation, configs):
                             validation, X, y, va)
         rows = []
         for config in configs:
-            model = _estimator(config, len(train)).fit(X[tr], y[tr])
+            params = with_decay_rate(config, X[tr], y[tr], groups[tr])
+            model = _estimator(params, len(train)).fit(X[tr], y[tr])
             errors = _errors(model, motion, validation, X, y, va)
             rows.append({"config": json.dumps(config), "motion": motion_name,
                          "n_train": len(train), "far": errors["far"],

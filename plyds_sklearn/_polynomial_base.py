@@ -20,7 +20,7 @@ from ._base import DynamicalSystemMixin
 from ._core._demonstrations import canonical_demonstrations
 from ._core._lyapunov import lyapunov_gradients, lyapunov_values
 from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
-from ._core._scales import axis_ratios
+from ._core._scales import axis_ratios, default_decay_rate
 from ._core._sos import half_degree_of_field, unverified_certificate
 from ._core._tube import training_samples
 from ._verify import verify_polynomial_certificate
@@ -114,6 +114,7 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         "solver": [str],
         "solver_options": [dict, None],
         "on_uncertified": [StrOptions({"raise", "warn"})],
+        "decay_rate": [Interval(Real, 0, None, closed="left"), StrOptions({"auto"})],
     }
     # the per-fit hyperparameters that PolynomialDSRegressorCV searches over
     _grid_constraints = {
@@ -155,7 +156,7 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
                 f"monomials (Q has trace 1 and Q >= eps I): use eps < {1 / n_basis:.3g}."
             )
 
-    def _fit_options(self, alpha, beta, smoothing):
+    def _fit_options(self, alpha, beta, smoothing, decay_rate):
         """The keyword arguments of :func:`~._core._certified_fit.fit_certified_field`
         for one candidate."""
         return dict(
@@ -163,7 +164,15 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             lambda1=self.lambda1, lambda2=self.lambda2, smoothing=smoothing,
             max_iter=self.max_iter, tol=self.tol, solver=self.solver,
             solver_options=self.solver_options, output_scale=self._axis_ratio(),
+            decay_rate=decay_rate,
         )
+
+    def _decay_rate(self, demos):
+        """The decay rate to prove (time units of the data), ``decay_rate``
+        resolved on the per-axis ``demos`` of :meth:`_normalise`."""
+        if self.decay_rate == "auto":
+            return default_decay_rate(demos[0], demos[1], demos[3])
+        return float(self.decay_rate)
 
     def _store_fit(self, result, smoothing, demos):
         """Set the fitted attributes from a :class:`CertifiedField` (``demos``:

@@ -125,6 +125,14 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         What ``fit`` does when the certificate does not verify: raise
         :class:`~plyds_sklearn.exceptions.CertificateError`, or warn and keep
         the uncertified fit (with ``certificate_.verified == False``).
+    decay_rate : float >= 0 or "auto", default=0.0
+        A rate ``gamma`` (per unit of the data's time) to prove on top of the
+        decrease: ``Vdot <= -gamma V`` everywhere, so that ``V`` falls by at
+        least ``exp(-gamma t)`` from any start (``certificate_.time_to``).
+        ``"auto"`` is :data:`~plyds_sklearn._core._scales.DECAY_PER_DURATION`
+        over the demonstrations' typical duration
+        (:func:`~plyds_sklearn._core._scales.typical_duration`). Whatever
+        this is, ``certificate_.decay_rate`` reports the rate proved.
 
     Attributes
     ----------
@@ -286,6 +294,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         solver="CLARABEL",
         solver_options=None,
         on_uncertified="raise",
+        decay_rate=0.0,
     ):
         self.alpha = alpha
         self.beta = beta
@@ -304,6 +313,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         self.solver = solver
         self.solver_options = solver_options
         self.on_uncertified = on_uncertified
+        self.decay_rate = decay_rate
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y, sample_weight=None, groups=None):
@@ -353,6 +363,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
             *demos, tube_width=self.tube_width, lead_in=self.lead_in,
             trim_start=self.trim_start)
         result = fit_certified_field(
-            Z, Zdot, sample_weight=weights, **self._fit_options(alpha, beta, smoothing))
+            Z, Zdot, sample_weight=weights,
+            **self._fit_options(alpha, beta, smoothing, self._decay_rate(demos)))
         return self._store_fit(result, smoothing, demos)
 

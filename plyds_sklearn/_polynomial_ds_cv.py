@@ -131,7 +131,8 @@ def _fit_candidate(model, params, data, demos, certified):
             cache=SearchCache(features=data.features, factored_samples=data.factored_samples,
                               lyapunov_starts=data.starts.get(params["beta"])),
             exact=False,  # a fold's fit is scored, not returned: floating point suffices
-            **model._fit_options(params["alpha"], params["beta"], params["smoothing"]),
+            **model._fit_options(params["alpha"], params["beta"], params["smoothing"],
+                                 model._decay_rate(demos)),
         )
         model._store_fit(result, params["smoothing"], demos)
     return bool(result.certificate.verified)
@@ -275,7 +276,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         ``constraint_cost_ > 0.1``), when the search is run again with
         certified fold fits; with any other scoring, certified fold fits
         (see Notes). The refit on all the data is certified in every case.
-    lyapunov, attractor, lambda1, lambda2, tube_gain, eps, max_iter, tol, solver, solver_options, on_uncertified
+    lyapunov, attractor, lambda1, lambda2, tube_gain, eps, max_iter, tol, solver, solver_options, on_uncertified, decay_rate
         As in :class:`PolynomialDSRegressor`, for every fit.
 
     Attributes
@@ -441,6 +442,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         solver="CLARABEL",
         solver_options=None,
         on_uncertified="raise",
+        decay_rate=0.0,
     ):
         self.alphas = alphas
         self.smoothings = smoothings
@@ -464,6 +466,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         self.solver = solver
         self.solver_options = solver_options
         self.on_uncertified = on_uncertified
+        self.decay_rate = decay_rate
 
     def _grid(self, n_dims):
         """The candidates: every combination of the grids' values, each value
@@ -675,7 +678,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
                 refits[key] = fit_certified_field(
                     Z, Zdot, sample_weight=weights,
                     **self._fit_options(params["alpha"], params["beta"],
-                                         params["smoothing"]),
+                                         params["smoothing"], self._decay_rate(demos)),
                 )
             result = refits[key]
             if result.certificate.verified:

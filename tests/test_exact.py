@@ -240,3 +240,33 @@ def test_verify_command_proves_exports_and_fails_tampered_ones(lasa, tmp_path, c
             "assert not any(m.split('.')[0] in ('clarabel', 'cvxpy', 'osqp') "
             "for m in sys.modules), 'a solver was imported'\n")
     subprocess.run([sys.executable, "-c", code, str(good)], check=True)
+
+
+def test_a_requested_decay_rate_is_proved_and_bounds_the_rollouts(lasa):
+    sine = lasa("Sine")
+    rate = 0.3  # per second; Sine's demonstrations last about 5.4 s
+    model = PolynomialDSRegressor(alpha=3, beta=1, decay_rate=rate).fit(
+        sine.data, sine.target, groups=sine.groups)
+    cert = model.certificate_
+    assert cert.proof == "exact"
+    # proved to within the 2**-10 of proved_lower_bound's first try
+    assert cert.decay_rate >= rate * (1 - 2.0**-9)
+    starts = sine.data[sine.groups == 0][:1] * 1.5
+    paths = model.rollout(starts, dt=0.01, n_steps=500, max_speed=np.inf)
+    V = model.lyapunov_value(paths[0])
+    assert np.all(V <= V[0] * np.exp(-cert.decay_rate * 0.01 * np.arange(501)) * (1 + 1e-6))
+
+
+def test_decay_rate_auto_follows_the_demonstrations_time_scale(lasa):
+    from plyds_sklearn._core._scales import default_decay_rate, typical_duration
+
+    sine = lasa("Sine")
+    demos = [np.flatnonzero(sine.groups == g) for g in range(7)]
+    duration = typical_duration(sine.data, sine.target, demos)
+    assert duration == pytest.approx(np.median([d.dt * (len(d.pos) - 1) for d in sine.demos]),
+                                     rel=0.02)
+    # twice as fast a recording: half the duration, twice the rate
+    fast = default_decay_rate(sine.data, 2 * sine.target, demos, per_duration=1.0)
+    assert fast == pytest.approx(2.0 / duration, rel=1e-9)
+    with pytest.raises(ValueError, match="decay_rate"):
+        PolynomialDSRegressor(decay_rate=-1.0).fit(sine.data, sine.target)

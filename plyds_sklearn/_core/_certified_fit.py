@@ -161,8 +161,23 @@ class _Selection:
         return True
 
 
+def decrease_shift(structure, lyapunov_gram, *, eps, high_degree_margin=HIGH_DEGREE_MARGIN,
+                   decay=0.0):
+    """The matrix ``G`` must exceed in an f-step: ``diag(margins) + decay * E_Q``.
+
+    With ``-grad V . f = w^T G w`` and ``V = w^T E_Q w``
+    (:meth:`~._sos.DecreaseStructure.lyapunov_embedding`),
+    ``G - decay E_Q >= diag(margins)`` proves ``Vdot <= -decay V`` on top of
+    the margins' ``Vdot <= -eps |z|^2``.
+    """
+    margins = np.diag(gram_margins(structure.gram_exponents, eps, high_degree_margin))
+    if decay == 0:
+        return margins
+    return margins + decay * structure.lyapunov_embedding(lyapunov_gram)
+
+
 def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, lambda2,
-                  high_degree_margin=HIGH_DEGREE_MARGIN, output_scale=None):
+                  high_degree_margin=HIGH_DEGREE_MARGIN, output_scale=None, decay=0.0):
     """The f-step: regression of the field subject to the decrease condition.
 
     Parameters
@@ -183,6 +198,9 @@ def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, la
     output_scale : ndarray of shape (n_dims,), default=None
         Weight of each velocity component in the loss: the loss is
         ``1/2 |R C diag(output_scale) - B|^2`` (``None``: all ones).
+    decay : float, default=0.0
+        Decay rate ``gamma`` to prove on top, ``Vdot <= -gamma V``, in the
+        program's time unit (:func:`decrease_shift`).
 
     Returns
     -------
@@ -210,7 +228,7 @@ def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, la
         builder.add_inequality({"coef": to_coef, "abs_coef": -identity}, np.zeros(n_coef))
         builder.add_inequality({"coef": -to_coef, "abs_coef": -identity}, np.zeros(n_coef))
         builder.add_linear_cost("abs_coef", lambda1)
-    # -(grad V . f) = w^T G w, monomial by monomial (odd top degree against 0)
+    # -(grad V . f) = w^T G w, monomial by monomial
     derivative = structure.derivative_map_for_lyapunov(lyapunov_gram[rows, cols])
     builder.add_equality(
         {"coef": derivative @ to_coef, "gram": structure.gram_map},
@@ -218,7 +236,8 @@ def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, la
     )
     builder.add_psd_triangle(
         "gram", structure.gram_exponents.shape[0],
-        shift=gram_margins(structure.gram_exponents, eps, high_degree_margin),
+        shift=decrease_shift(structure, lyapunov_gram, eps=eps,
+                             high_degree_margin=high_degree_margin, decay=decay),
     )
     return builder
 
@@ -350,7 +369,8 @@ class _Fitter:
     """State of one call of :func:`fit_certified_field`."""
 
     def __init__(self, Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
-                 solver_options, output_scale=None, smoothing=0.0, cache=SearchCache()):
+                 solver_options, output_scale=None, smoothing=0.0, cache=SearchCache(),
+                 decay_rate=0.0):
         self.Z, self.Zdot, self.weights = Z, Zdot, weights
         self.structure = structure
         self.eps, self.lambda1, self.lambda2 = eps, lambda1, lambda2
@@ -361,6 +381,8 @@ class _Fitter:
                                      factored_samples=cache.factored_samples)
         self.output_scale = self.field_loss.output_scale
         self.speed_scale = self.field_loss.speed_scale
+        # the programs' time unit is the data's divided by speed_scale
+        self.decay = float(decay_rate) / self.speed_scale
         factor = self.field_loss.factor
         self.R, self.B, self.transform = factor.R, factor.B, factor.transform
         # the elimination inverts R: only where the preconditioner could
@@ -389,13 +411,15 @@ class _Fitter:
         # over the Gram matrix alone when the coefficients were eliminated,
         # else over (C, G)
         if elimination is not None:
+            shift = decrease_shift(self.structure, lyapunov_gram, eps=self.eps,
+                                   high_degree_margin=margin, decay=self.decay)
             reduced = reduced_field_program(self.structure, elimination, eps=self.eps,
-                                            high_degree_margin=margin)
+                                            high_degree_margin=margin, shift=shift)
             return reduced.builder, reduced.coefficients
         builder = field_program(
             self.structure, lyapunov_gram, self.R, self.B, self.transform,
             eps=self.eps, lambda1=self.lambda1, lambda2=self.lambda2,
-            high_degree_margin=margin, output_scale=self.output_scale,
+            high_degree_margin=margin, output_scale=self.output_scale, decay=self.decay,
         )
         n_dims = self.structure.n_dims
         return builder, lambda x: self.transform @ builder.block(x, "coef").reshape(-1, n_dims)
@@ -532,6 +556,7 @@ def fit_certified_field(
     smoothing=0.0,
     cache=None,
     exact=True,
+    decay_rate=0.0,
 ):
     """Fit ``zdot = f(z)`` and a Lyapunov function certifying ``z -> 0``.
 
@@ -573,6 +598,10 @@ def fit_certified_field(
         steps of the search are checked in floating point
         (:func:`~._sos.check_decrease_certificate`). ``False`` (a search's
         fold fits) keeps the floating-point certificate.
+    decay_rate : float, default=0.0
+        A rate ``gamma >= 0`` (per unit of the data's time) to prove on top:
+        ``Vdot <= -gamma V`` everywhere (:func:`decrease_shift`), so that
+        ``V`` falls by ``exp(-gamma t)`` from any start.
 
     Returns
     -------
@@ -589,7 +618,7 @@ def fit_certified_field(
     quadratic = lyapunov == "quadratic"
     structure = decrease_structure(n_dims, alpha, 1 if quadratic else beta)
     fitter = _Fitter(Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
-                     solver_options, output_scale, smoothing, cache)
+                     solver_options, output_scale, smoothing, cache, decay_rate=decay_rate)
     # V = |x - x*|^2 (isotropic in the user's coordinates) plus small higher terms
     Q_quadratic = quadratic_lyapunov_gram(
         structure.lyapunov_exponents, higher_weight=10 * eps,
@@ -645,7 +674,7 @@ def _refine(fitter, selection, *, max_iter, tol):
         best = selection.best
         Q = fitter.lyapunov_step(
             lyapunov_margin_program(fitter.structure, best.coef / fitter.speed_scale,
-                                    eps=fitter.eps),
+                                    eps=fitter.eps, decay=fitter.decay),
             len(fitter.structure.lyapunov_exponents),
             "V-step (margin for f)",
         )

@@ -157,19 +157,24 @@ class ProgramBuilder:
         self._add_rows("nonneg", matrices, rhs)
 
     def add_psd_triangle(self, name, size, *, shift=0.0, margin=None, margin_mask=None):
-        """Constrain ``mat(x_name) - diag(shift + x_margin * margin_mask)`` to be PSD.
+        """Constrain ``mat(x_name) - shift - diag(x_margin * margin_mask)`` to be PSD.
 
         ``x_name`` holds the unscaled upper triangle of a ``size x size``
         symmetric matrix, in the order of :func:`triangle_indices`. ``shift``
-        is a number or one value per diagonal entry; ``margin`` optionally
-        names a one-variable block added to the diagonal entries where
+        is a number or one value per diagonal entry (a diagonal shift), or a
+        symmetric ``size x size`` matrix; ``margin`` optionally names a
+        one-variable block added to the diagonal entries where
         ``margin_mask`` is true (all by default), to maximise a margin.
         """
         scale = _triangle_scaling(size)
         rows, cols = triangle_indices(size)
         on_diagonal = rows == cols
-        shift_tri = np.zeros(rows.size)
-        shift_tri[on_diagonal] = np.broadcast_to(np.asarray(shift, dtype=float), (size,))
+        shift = np.asarray(shift, dtype=float)
+        if shift.ndim == 2:
+            shift_tri = shift[rows, cols]
+        else:
+            shift_tri = np.zeros(rows.size)
+            shift_tri[on_diagonal] = np.broadcast_to(shift, (size,))
         # b - A x = scale * (x - shift) - x_margin * mask
         matrices = {name: -sparse.diags(scale)}
         if margin is not None:

@@ -36,7 +36,6 @@ __all__ = [
     "ExactArray",
     "exact_decrease_certificate",
     "exact_quadratic_check",
-    "lyapunov_positions",
     "proved_lower_bound",
     "exact_array",
     "exact_decrease_coefficients",
@@ -401,7 +400,7 @@ def exact_decrease_certificate(structure, lyapunov_gram, coef, gram, *, eps):
     rate = decay = 0.0
     if verified:
         rate = _decrease_rate(G, structure.gram_exponents)
-        positions = lyapunov_positions(structure)
+        positions = structure.lyapunov_positions
         embedded = _embedded(exact_q, positions, G.shape[0])
         decay = proved_lower_bound(repaired, embedded, _decay_estimate(G, Q, positions))
         message = (f"exact proof ({method}): V > 0, -Vdot = w^T G w with G > 0, "
@@ -424,12 +423,6 @@ def _float_vector(exact):
 def _produced_float(structure, gram):
     rows, cols = triangle_indices(np.asarray(gram).shape[0])
     return structure.gram_map @ np.asarray(gram, dtype=float)[rows, cols]
-
-
-def lyapunov_positions(structure):
-    """Row of ``w`` (the Gram basis) of each monomial of ``m`` (V's basis)."""
-    where = {tuple(row): i for i, row in enumerate(structure.gram_exponents.tolist())}
-    return [where[tuple(row)] for row in structure.lyapunov_exponents.tolist()]
 
 
 def _decay_estimate(G, Q, positions):

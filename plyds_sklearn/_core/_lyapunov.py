@@ -123,12 +123,13 @@ def lyapunov_data_program(Z, Zdot, weights, lyapunov_exponents, *, eps):
     return builder
 
 
-def lyapunov_margin_program(structure, coef, *, eps):
+def lyapunov_margin_program(structure, coef, *, eps, decay=0.0):
     """The V-step that keeps the field ``coef`` certified, with the most room.
 
-    Maximises ``t`` subject to ``-(grad V . f) = w^T G w`` for the fixed field
-    (linear in ``Q``), ``G`` above its margins plus ``t`` on the linear
-    monomials, ``Q >= eps I`` and ``trace(Q) = 1``.
+    Maximises ``t`` subject to ``-(grad V . f) - decay V = w^T H w`` for the
+    fixed field (linear in ``Q``), ``H`` above its margins plus ``t`` on the
+    linear monomials, ``Q >= eps I`` and ``trace(Q) = 1``; ``decay > 0`` keeps
+    the proved ``Vdot <= -decay V`` of the f-steps (``G = H + decay E_Q``).
     The current field stays feasible for the next f-step, which can then move
     towards the data by the extra margin ``t``.
 
@@ -143,6 +144,8 @@ def lyapunov_margin_program(structure, coef, *, eps):
     builder.add_variables("margin", 1)
     builder.add_linear_cost("margin", -1.0)
     derivative = structure.derivative_map_for_field(coef)
+    if decay:
+        derivative = derivative + decay * structure.lyapunov_map()
     builder.add_equality(
         {"lyap": derivative, "gram": structure.gram_map}, np.zeros(derivative.shape[0])
     )

@@ -143,7 +143,7 @@ def eliminate_coefficients(structure, lyapunov_gram, R, B, *, output_scale=None)
 
 
 def reduced_field_program(structure, elimination, *, eps,
-                          high_degree_margin=HIGH_DEGREE_MARGIN):
+                          high_degree_margin=HIGH_DEGREE_MARGIN, shift=None):
     """The f-step for a fixed ``Q`` with ``C`` eliminated (see module docstring).
 
     Parameters
@@ -153,6 +153,9 @@ def reduced_field_program(structure, elimination, *, eps,
         From :func:`eliminate_coefficients` for that ``Q``.
     eps, high_degree_margin
         As for :func:`~._certified_fit.field_program`.
+    shift : ndarray of shape (n_gram, n_gram), default=None
+        What ``G`` must exceed (:func:`~._certified_fit.decrease_shift`);
+        ``None``: the diagonal margins.
 
     Returns
     -------
@@ -165,10 +168,9 @@ def reduced_field_program(structure, elimination, *, eps,
     if elimination.unreached.shape[0]:
         builder.add_equality({"gram": elimination.unreached},
                              np.zeros(elimination.unreached.shape[0]))
-    builder.add_psd_triangle(
-        "gram", structure.gram_exponents.shape[0],
-        shift=gram_margins(structure.gram_exponents, eps, high_degree_margin),
-    )
+    if shift is None:
+        shift = gram_margins(structure.gram_exponents, eps, high_degree_margin)
+    builder.add_psd_triangle("gram", structure.gram_exponents.shape[0], shift=shift)
     return ReducedFieldProgram(
         builder=builder,
         coefficients=lambda x: elimination.coefficients(builder.block(x, "gram")),

@@ -1,8 +1,14 @@
-"""The units of the normalised coordinates: speed and per-axis scales."""
+"""The units of the normalised coordinates: speed, per-axis scales, time scale."""
 
 import numpy as np
 
-__all__ = ["MIN_AXIS_RATIO", "axis_ratios", "rms_speed"]
+__all__ = ["DECAY_PER_DURATION", "MIN_AXIS_RATIO", "axis_ratios", "default_decay_rate",
+           "rms_speed", "typical_duration"]
+
+# decay_rate="auto": the proved Vdot <= -gamma V with gamma this many times the
+# reciprocal of the demonstrations' typical duration (benchmarks/results/tuning/
+# tune_decay.md)
+DECAY_PER_DURATION = 0.0
 
 # a coordinate that barely moves is scaled as if it spanned this fraction of
 # the largest one, not blown up
@@ -51,3 +57,53 @@ def axis_ratios(Z):
     array([1.  , 0.5 , 0.01])
     """
     return np.maximum(np.max(np.abs(Z), axis=0), MIN_AXIS_RATIO)
+
+
+def typical_duration(Z, Zdot, demos):
+    """The demonstrations' median duration, from positions and velocities alone.
+
+    Each demonstration's duration is its path length over its mean speed
+    (which is its number of steps times its time step, for samples taken
+    at a fixed step), so no time stamps are needed.
+
+    Parameters
+    ----------
+    Z, Zdot : ndarray of shape (n_samples, n_dims)
+        Positions and velocities, in any consistent units.
+    demos : list of ndarray of int
+        Each demonstration's rows, in time order.
+
+    Returns
+    -------
+    duration : float
+        ``nan`` when no demonstration has two samples and some speed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 2.0, 201)
+    >>> Z = np.column_stack([np.cos(t), np.sin(t)])
+    >>> Zdot = np.column_stack([-np.sin(t), np.cos(t)])
+    >>> round(typical_duration(Z, Zdot, [np.arange(201)]), 3)
+    2.0
+    """
+    durations = []
+    for rows in demos:
+        rows = np.asarray(rows)
+        if rows.size < 2:
+            continue
+        length = float(np.sum(np.linalg.norm(np.diff(Z[rows], axis=0), axis=1)))
+        speed = float(np.mean(np.linalg.norm(Zdot[rows], axis=1)))
+        if speed > 0 and length > 0:
+            durations.append(length / speed)
+    return float(np.median(durations)) if durations else float("nan")
+
+
+def default_decay_rate(Z, Zdot, demos, *, per_duration=None):
+    """``decay_rate="auto"``: :data:`DECAY_PER_DURATION` over :func:`typical_duration`
+    (0 when the duration is unknown)."""
+    per_duration = DECAY_PER_DURATION if per_duration is None else per_duration
+    duration = typical_duration(Z, Zdot, demos)
+    if per_duration == 0 or not np.isfinite(duration) or duration <= 0:
+        return 0.0
+    return float(per_duration / duration)

@@ -173,6 +173,33 @@ class DecreaseStructure:
         shape = (len(self.monomials), self.n_field * self.n_dims)
         return sparse.csr_matrix((data, (self._rows, self._field_coef)), shape=shape)
 
+    @property
+    def lyapunov_positions(self):
+        """Row of ``w`` (the decrease Gram basis) of each monomial of ``m``
+        (``V``'s basis): ``V = w^T E_Q w`` with ``Q`` placed on these rows."""
+        where = {tuple(row): i for i, row in enumerate(self.gram_exponents.tolist())}
+        return np.array([where[tuple(row)] for row in self.lyapunov_exponents.tolist()])
+
+    def lyapunov_embedding(self, lyapunov_gram):
+        """``E_Q``: ``Q`` on the rows and columns :attr:`lyapunov_positions` of
+        an ``n_gram x n_gram`` zero matrix, so ``V(z) = w(z)^T E_Q w(z)``."""
+        positions = self.lyapunov_positions
+        embedded = np.zeros((self.gram_exponents.shape[0],) * 2)
+        embedded[np.ix_(positions, positions)] = lyapunov_gram
+        return embedded
+
+    def lyapunov_map(self):
+        """Matrix ``L`` with ``coef(V) = L @ triu(Q)`` on the monomial index."""
+        n = self.lyapunov_exponents.shape[0]
+        rows, cols = triangle_indices(n)
+        positions = self.lyapunov_positions
+        # triangle entry (a, b) of Q is triangle entry (pos a, pos b) of E_Q,
+        # whose coefficients gram_map holds (positions increase with a)
+        gram_rows, gram_cols = triangle_indices(self.gram_exponents.shape[0])
+        lookup = {(int(r), int(c)): k for k, (r, c) in enumerate(zip(gram_rows, gram_cols))}
+        columns = [lookup[(int(positions[r]), int(positions[c]))] for r, c in zip(rows, cols)]
+        return self.gram_map[:, columns]
+
     def derivative_map_for_field(self, coef):
         """Matrix ``N`` with ``coef(grad V . f) = N @ triu(Q)`` for fixed ``C``."""
         data = self._values * np.asarray(coef).ravel()[self._field_coef]
