@@ -1,7 +1,8 @@
 """Certificates of PolynomialDSRegressor on LASA motions, checked independently.
 
 For each (motion, alpha, beta) it fits on all 7 demonstrations and reports the
-certificate (verified, smallest eigenvalues, decrease rate, solver mismatch),
+certificate (verified and by which proof, smallest eigenvalues, decrease rate,
+the proved decay rate of V, solver mismatch),
 how V was found, the training velocity MSE, and two checks that do not use the
 certificate: the largest sampled Vdot at random points of a box 20x the data
 range, and the largest final distance to the target of speed-limited rollouts
@@ -41,10 +42,10 @@ def main(argv=None):
     parser.add_argument("--samples", type=int, default=5000)
     args = parser.parse_args(argv)
     rng = np.random.default_rng(0)
-    print("| motion | alpha | beta | verified | min eig Q | decrease rate | "
-          "mismatch | V found by | train MSE | fit s | max sampled Vdot | "
-          "max final dist (mm) |")
-    print("|" + "---|" * 12)
+    print("| motion | alpha | beta | verified (proof) | min eig Q | decrease rate | "
+          "decay rate of V (1/s) | mismatch | V found by | train MSE | fit s | "
+          "max sampled Vdot | max final dist (mm) |")
+    print("|" + "---|" * 13)
     for name in args.motions:
         motion = load_lasa(name)
         for alpha in args.alphas:
@@ -63,8 +64,9 @@ def main(argv=None):
                 paths = model.rollout(rng.uniform(low, high, size=(args.starts, 2)),
                                       dt=0.05, n_steps=3000)
                 final = np.linalg.norm(paths[:, -1] - model.attractor_, axis=1).max()
-                print(f"| {name} | {alpha} | {beta} | {cert.verified} | "
+                print(f"| {name} | {alpha} | {beta} | {cert.verified} ({cert.proof}) | "
                       f"{cert.lyapunov_min_eigenvalue:.3g} | {cert.decrease_rate:.3g} | "
+                      f"{cert.decay_rate:.3g} | "
                       f"{cert.matching_residual:.1g} | {model.lyapunov_.path} | "
                       f"{model.training_loss_:.2f} | {fit_time:.2f} | {vdot:.3g} | "
                       f"{final:.2g} |", flush=True)

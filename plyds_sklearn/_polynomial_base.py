@@ -18,6 +18,7 @@ from sklearn.exceptions import ConvergenceWarning
 
 from ._base import DynamicalSystemMixin
 from ._core._demonstrations import canonical_demonstrations
+from ._core._exact import time_to_ball
 from ._core._lyapunov import lyapunov_gradients, lyapunov_values
 from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
 from ._core._scales import axis_ratios, default_decay_rate
@@ -398,6 +399,48 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             gram_exponents=data["gram_exponents"], eps=data["eps"])
         model.certificate_ = model._verify_certificate()
         return model
+
+    def time_to_target(self, fraction=0.01):
+        """A proved time within which every start in the data's box gets close.
+
+        The data lie in the box ``|x_i - attractor_i| <= axis_scale_[i]``.
+        From every start in it, the exact motion (no speed limit) is within
+        ``fraction * max(axis_scale_)`` of ``attractor_`` after the returned
+        time, in the time units of the training velocities. It follows from
+        the proved ``Vdot <= -certificate_.decay_rate * V``, a proved lower
+        bound of ``V`` and a bound of ``V`` on the box, all exact
+        (:func:`~plyds_sklearn._core._exact.time_to_ball`). The bound is
+        global, hence loose; ``decay_rate`` (the parameter) tightens it.
+
+        Parameters
+        ----------
+        fraction : float in (0, 1), default=0.01
+
+        Returns
+        -------
+        time : float
+            ``inf`` when no decay rate is proved.
+
+        Examples
+        --------
+        >>> from plyds_sklearn import PolynomialDSRegressor
+        >>> from plyds_sklearn.datasets import load_lasa
+        >>> sine = load_lasa("Sine")
+        >>> model = PolynomialDSRegressor(alpha=2, decay_rate=0.5).fit(sine.data, sine.target)
+        >>> bool(model.time_to_target(0.01) < 60.0)  # seconds
+        True
+        """
+        check_is_fitted(self)
+        fraction = float(fraction)
+        if not 0.0 < fraction < 1.0:
+            raise ValueError(f"fraction must be in (0, 1), got {fraction!r}.")
+        cert = self.certificate_
+        if not cert.verified or self.lyapunov_ is None:
+            return float("inf")
+        # in the per-axis coordinates u the data fill |u_i| <= 1, and
+        # |x - attractor| <= max(axis_scale_) |u|
+        return time_to_ball(self.lyapunov_.exponents, self.lyapunov_.gram, cert.decay_rate,
+                            np.ones(self.n_features_in_), fraction)
 
     def lyapunov_value(self, X):
         """The Lyapunov function ``V`` at positions ``X`` (units of ``X``).

@@ -78,7 +78,7 @@ def main(argv=None):
             with open(path, encoding="utf-8") as handle:
                 data = json.load(handle)
             verified, lines = proof_summary(data)
-        except (OSError, ValueError, KeyError, TypeError) as error:
+        except (OSError, ValueError, KeyError, TypeError, OverflowError) as error:
             print(f"{path}: cannot read a model: {error}", file=sys.stderr)
             status = max(status, 2)
             continue

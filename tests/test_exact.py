@@ -119,6 +119,16 @@ def test_even_degree_field_with_a_tiny_top_coefficient_fails_only_the_exact_chec
     exact = exact_decrease_certificate(s, Q, C, G, eps=1e-2)
     assert not exact.verified and exact.proof == "none"
     assert "exactly zero" in exact.message
+    # the smallest float: its coefficient in grad V . f rounds to 0.0 as a
+    # float, and is still not zero
+    C[2, 0] = 5e-324
+    assert not exact_decrease_certificate(s, Q, C, G, eps=1e-2).verified
+
+
+def test_positive_definiteness_refuses_a_non_symmetric_matrix():
+    # row dominance proves nothing for a non-symmetric matrix
+    with pytest.raises(ValueError, match="symmetric"):
+        is_positive_definite(exact_array([[1.0, 0.0], [-5.0, 5.0]]))
 
 
 def _cubic_system(n_dims, seed):
@@ -270,3 +280,22 @@ def test_decay_rate_auto_follows_the_demonstrations_time_scale(lasa):
     assert fast == pytest.approx(2.0 / duration, rel=1e-9)
     with pytest.raises(ValueError, match="decay_rate"):
         PolynomialDSRegressor(decay_rate=-1.0).fit(sine.data, sine.target)
+
+
+def test_time_to_target_holds_from_the_corners_of_the_data_box(lasa):
+    sine = lasa("Sine")
+    model = PolynomialDSRegressor(alpha=3, beta=1, decay_rate=1.0).fit(
+        sine.data, sine.target, groups=sine.groups)
+    bound = model.time_to_target(0.01)
+    assert np.isfinite(bound)
+    # the box's corners and random points inside it
+    signs = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=float)
+    inside = np.random.default_rng(0).uniform(-1, 1, size=(16, 2))
+    starts = model.attractor_ + np.vstack([signs, inside]) * model.axis_scale_
+    dt = 0.01
+    paths = model.rollout(starts, dt=dt, n_steps=int(np.ceil(bound / dt)), max_speed=np.inf)
+    distance = np.linalg.norm(paths[:, -1] - model.attractor_, axis=1)
+    assert np.all(distance <= 0.01 * model.axis_scale_.max())
+    assert model.time_to_target(0.1) < bound  # a larger ball is reached sooner
+    no_rate = PolynomialDSRegressor(alpha=1, beta=1).fit(sine.data, sine.target)
+    assert no_rate.time_to_target(0.01) >= 0  # proved rate from the margins alone, or inf

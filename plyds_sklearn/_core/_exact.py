@@ -37,6 +37,7 @@ __all__ = [
     "exact_decrease_certificate",
     "exact_quadratic_check",
     "proved_lower_bound",
+    "time_to_ball",
     "exact_array",
     "exact_decrease_coefficients",
     "exact_repaired_gram",
@@ -114,6 +115,8 @@ def exact_array(array):
 
 
 def _align(*arrays):
+    if any(a.denominator != 1 for a in arrays):
+        raise ValueError("can only align arrays without a denominator")
     exponent = min(a.exponent for a in arrays)
     return [a.with_exponent(exponent) for a in arrays], exponent
 
@@ -197,7 +200,8 @@ def is_positive_definite(matrix):
     Parameters
     ----------
     matrix : ExactArray of shape (n, n)
-        Symmetric (not checked here).
+        Symmetric (a ``ValueError`` otherwise: the remainder test is sound
+        for symmetric matrices only).
 
     Returns
     -------
@@ -218,6 +222,8 @@ def is_positive_definite(matrix):
     n = values.shape[0]
     if n == 0:
         return True, "empty"
+    if any(values[i, j] != values[j, i] for i in range(n) for j in range(i + 1, n)):
+        raise ValueError("is_positive_definite decides symmetric matrices only")
     verdict = _remainder_test(values)
     if verdict is not None:
         return verdict, "cholesky+diagonal-dominance"
@@ -330,17 +336,25 @@ def proved_lower_bound(matrix, shift_matrix, estimate):
     return 0.0
 
 
+def _to_float(value):
+    # the nearest float of a rational, +-inf beyond the float range (figures only)
+    try:
+        return float(value)
+    except OverflowError:
+        return float("inf") if value > 0 else float("-inf")
+
+
 def _float_matrix(exact):
     # the nearest floats (for the reported figures only, never for the proof)
     scale = Fraction(2) ** exact.exponent / exact.denominator
-    return np.array([[float(int(v) * scale) for v in row] for row in exact.values])
+    return np.array([[_to_float(int(v) * scale) for v in row] for row in exact.values])
 
 
 def _max_abs(exact):
     if exact.values.size == 0:
         return 0.0
     largest = max(abs(int(v)) for v in exact.values.ravel())
-    return float(Fraction(largest, exact.denominator) * Fraction(2) ** exact.exponent)
+    return _to_float(Fraction(largest, exact.denominator) * Fraction(2) ** exact.exponent)
 
 
 def exact_decrease_certificate(structure, lyapunov_gram, coef, gram, *, eps):
@@ -378,6 +392,8 @@ def exact_decrease_certificate(structure, lyapunov_gram, coef, gram, *, eps):
     p = exact_decrease_coefficients(structure, Q, coef)
     repaired, unmatched = exact_repaired_gram(structure, p, gram)
     exact_q = _exact_matrix(Q)
+    # decided on the integers: a float of a nonzero coefficient may round to 0
+    top_nonzero = any(int(v) != 0 for v in unmatched.values)
     top_residual = _max_abs(unmatched)
     q_ok = bool(np.array_equal(Q, Q.T)) and is_positive_definite(exact_q)[0]
     g_ok, method = is_positive_definite(repaired)
@@ -390,7 +406,7 @@ def exact_decrease_certificate(structure, lyapunov_gram, coef, gram, *, eps):
     if not q_ok:
         failures.append(f"Q is not positive definite in exact arithmetic "
                         f"(smallest eigenvalue {q_min:.3g})")
-    if top_residual != 0.0:
+    if top_nonzero:
         failures.append(f"grad V . f has a coefficient {top_residual:.3g} that no sum of "
                         "squares on w can produce (it must be exactly zero)")
     if not g_ok:
@@ -417,7 +433,7 @@ def exact_decrease_certificate(structure, lyapunov_gram, coef, gram, *, eps):
 
 def _float_vector(exact):
     scale = Fraction(2) ** exact.exponent / exact.denominator
-    return np.array([float(int(v) * scale) for v in exact.values])
+    return np.array([_to_float(int(v) * scale) for v in exact.values])
 
 
 def _produced_float(structure, gram):
@@ -432,10 +448,10 @@ def _decay_estimate(G, Q, positions):
 
     rest = np.setdiff1d(np.arange(G.shape[0]), positions)
     A = G[np.ix_(positions, positions)]
-    if rest.size:
-        B = G[np.ix_(positions, rest)]
-        A = A - B @ np.linalg.solve(G[np.ix_(rest, rest)], B.T)
     try:
+        if rest.size:
+            B = G[np.ix_(positions, rest)]
+            A = A - B @ np.linalg.solve(G[np.ix_(rest, rest)], B.T)
         return float(linalg.eigh((A + A.T) / 2, Q, eigvals_only=True)[0])
     except (np.linalg.LinAlgError, ValueError):
         return 0.0
@@ -488,3 +504,61 @@ def exact_quadratic_check(P, A):
         rates.append(rate)
     proved = lyapunov_ok and all(decreases) and len(rates) > 0
     return lyapunov_ok, np.array(decreases, dtype=bool), float(min(rates)) if proved else 0.0
+
+
+def time_to_ball(lyapunov_exponents, lyapunov_gram, decay_rate, box, radius):
+    """A proved time after which every start in a box is within ``radius`` of 0.
+
+    With ``Vdot <= -decay_rate V`` (proved), ``V >= lam |z|^2`` (``lam`` a
+    proved lower bound of ``Q``'s smallest eigenvalue; ``m`` holds every
+    ``z_i``) and ``V <= V_box`` on the box (a bound from ``|Q|`` and the box's
+    corners, in rationals), ``|z(t)| <= radius`` for every start in the box
+    once ``t >= log(V_box / (lam radius^2)) / decay_rate``.
+
+    Parameters
+    ----------
+    lyapunov_exponents : ndarray of shape (n_lyap, n_dims)
+    lyapunov_gram : ndarray of shape (n_lyap, n_lyap)
+    decay_rate : float
+        A proved rate (``Certificate.decay_rate``).
+    box : ndarray of shape (n_dims,)
+        Half-widths of the box ``|z_i| <= box[i]`` around 0.
+    radius : float
+
+    Returns
+    -------
+    time : float
+        Rounded up; 0.0 if the box is inside the ball already, ``inf``
+        without a rate or a proved lower bound of ``Q``.
+    """
+    Q = np.asarray(lyapunov_gram, dtype=float)
+    if not np.array_equal(Q, Q.T):
+        raise ValueError("the Lyapunov Gram matrix must be symmetric")
+    exponents = np.asarray(lyapunov_exponents)
+    box = np.abs(np.asarray(box, dtype=float))
+    n = Q.shape[0]
+    identity = ExactArray(np.eye(n, dtype=int).astype(object), 0)
+    lam = proved_lower_bound(exact_array(Q), identity, float(np.linalg.eigvalsh(Q)[0]))
+    if lam <= 0:
+        return float("inf")
+    corners = [Fraction(float(b)) for b in box]
+    upper = Fraction(0)
+    for a in range(n):
+        for b in range(n):
+            power = exponents[a] + exponents[b]
+            term = Fraction(abs(float(Q[a, b])))
+            for corner, p in zip(corners, power):
+                term *= corner ** int(p)
+            upper += term
+    ratio = upper / (Fraction(lam) * Fraction(float(radius)) ** 2)
+    if ratio <= 1:
+        return 0.0  # V <= lam r^2 on the box already, and V does not grow
+    if not decay_rate > 0:
+        return float("inf")
+    return _rounded_up_log(_to_float(ratio)) / decay_rate * (1.0 + 1e-12)
+
+
+def _rounded_up_log(value):
+    # log(value) for value > 1, rounded up: an absolute margin covers a value
+    # near 1 (where log's relative error is large), a relative one the rest
+    return float(np.log(value)) * (1.0 + 1e-12) + 1e-15

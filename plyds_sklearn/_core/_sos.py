@@ -10,7 +10,8 @@ states the formulation and what the check proves):
   ``1..beta``;
 - decrease certificate ``-(grad V . f)(z) = w(z)^T G w(z)`` with
   ``G >= diag(margins)``, ``w`` = monomials of degree ``1..alpha+beta-1``;
-  the margin is ``eps`` on the degree-1 monomials (so ``-Vdot >= eps |z|^2``)
+  the margin is ``eps`` on the degree-1 monomials (so ``-Vdot >= eps |z|^2``
+  in the programs' unit, velocities divided by their RMS speed)
   and ``eps * HIGH_DEGREE_MARGIN`` on the others, which keeps ``G`` positive
   definite (robust to solver tolerance) without demanding a fast decrease
   far away.
@@ -388,8 +389,10 @@ def decay_time(decay_rate, fraction):
         raise ValueError(f"fraction must be in (0, 1), got {fraction!r}.")
     if not decay_rate > 0:
         return float("inf")
-    # one part in 1e12 up covers the rounding of log and of the division
-    return float(np.log(1.0 / fraction) / decay_rate) * (1.0 + 1e-12)
+    # relative and absolute margins cover the rounding of log (whose relative
+    # error is large near fraction = 1) and of the divisions
+    log = float(-np.log(fraction)) * (1.0 + 1e-12) + 1e-15
+    return log / decay_rate * (1.0 + 1e-12)
 
 
 def unverified_certificate(message, *, gram=None, gram_exponents=None, eps=float("nan")):
