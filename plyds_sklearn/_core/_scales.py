@@ -8,7 +8,7 @@ __all__ = ["DECAY_PER_DURATION", "MIN_AXIS_RATIO", "axis_ratios", "default_decay
 # decay_rate="auto": the proved Vdot <= -gamma V with gamma this many times the
 # reciprocal of the demonstrations' typical duration (benchmarks/results/tuning/
 # tune_decay.md)
-DECAY_PER_DURATION = 0.0
+DECAY_PER_DURATION = 0.3
 
 # a coordinate that barely moves is scaled as if it spanned this fraction of
 # the largest one, not blown up
