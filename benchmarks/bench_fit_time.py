@@ -4,7 +4,7 @@ Measures, in one run and on the same data (one whole LASA motion, 7 x 1000
 samples), the median wall-clock time of
 
 - ``PolynomialDSRegressor(alpha, beta).fit`` (learned V, certificate verified);
-- scikit-learn ``PolynomialFeatures(2 * alpha) + LinearRegression`` (the same
+- scikit-learn ``PolynomialFeatures(2 * alpha - 1) + LinearRegression`` (the same
   monomials, no stability constraint), the baseline of the ratio;
 - one f-step program solved by Clarabel directly and through cvxpy (same
   solver), to show what cvxpy's compilation would cost.
@@ -28,7 +28,7 @@ from plyds_sklearn import PolynomialDSRegressor
 from plyds_sklearn._core._certified_fit import _Fitter, field_program
 from plyds_sklearn._core._conic import solve_conic
 from plyds_sklearn._core._lyapunov import quadratic_lyapunov_gram
-from plyds_sklearn._core._sos import decrease_structure
+from plyds_sklearn._core._sos import decrease_structure, field_degree
 from plyds_sklearn.datasets import load_lasa
 
 try:  # run as a script from benchmarks/, or imported as benchmarks.bench_fit_time
@@ -59,7 +59,8 @@ def main(argv=None):
             warnings.simplefilter("ignore", ConvergenceWarning)
             model.fit(X, y)  # warm-up: imports, caches
             plyds = median_time(lambda: model.fit(X, y), args.repeats)
-        least_squares = make_pipeline(PolynomialFeatures(2 * args.alpha), LinearRegression())
+        least_squares = make_pipeline(PolynomialFeatures(field_degree(args.alpha)),
+                                      LinearRegression())
         least_squares.fit(X, y)
         ls = median_time(lambda: least_squares.fit(X, y), args.repeats)
 
