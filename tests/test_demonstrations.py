@@ -52,6 +52,21 @@ def test_rows_in_recording_order_are_split_at_jumps(sine):
     assert time_order_consistency(X, y, demos) > 0.99
 
 
+def test_noisy_recordings_in_order_are_not_taken_for_shuffled_rows(lasa):
+    # 1 mm of position noise on Sine, whose samples are 0.1 mm apart: consecutive
+    # rows look random, stretches of a few dozen still follow the velocities
+    # (before: 104 fragments "recovered", the attractor among their ends)
+    motion = lasa("Sine")
+    keep = motion.groups < 4
+    X = motion.data[keep] + np.random.default_rng(0).uniform(-1, 1, (keep.sum(), 2))
+    y = motion.target[keep]
+    demos, in_order = recover_demonstrations(X, y)
+    assert in_order and len(demos) == 4
+    assert time_order_consistency(X, y, demos, lags=(1,)) < 0.5 < time_order_consistency(X, y, demos)
+    shuffled = np.random.default_rng(1).permutation(len(X))
+    assert abs(time_order_consistency(X[shuffled], y[shuffled], [np.arange(len(X))])) < 0.1
+
+
 def test_groups_recover_each_demonstrations_time_order(sine):
     X, y, groups, _ = sine
     shuffled = np.random.default_rng(0).permutation(len(X))

@@ -39,6 +39,10 @@ _JUMP_FACTOR = 20.0
 # speed-weighted mean cosine is above this (about 0 for shuffled rows, 0.99
 # and more on LASA and on noisy arm recordings with rests)
 _MIN_CONSISTENCY = 0.5
+# time_order_consistency looks at stretches of these many rows (the largest
+# agreement counts), so that position noise larger than a step does not make
+# rows in recording order look shuffled
+_CONSISTENCY_LAGS = (1, 4, 16, 64)
 # candidate successors of a sample: its nearest neighbours
 _N_CANDIDATES = 12
 # a link deviates from the mean velocity by at most 45 degrees
@@ -112,19 +116,24 @@ def split_at_jumps(X, velocities=None, *, jump_factor=_JUMP_FACTOR):
     return np.split(np.arange(len(X)), starts)
 
 
-def time_order_consistency(X, velocities, demos):
-    """How well consecutive rows of each demonstration follow the velocities.
+def time_order_consistency(X, velocities, demos, *, lags=_CONSISTENCY_LAGS):
+    """How well the rows of each demonstration, in this order, follow the velocities.
 
-    The mean, weighted by ``|dx_k| |vbar_k|``, of the cosine between each step
-    ``dx_k = x_{k+1} - x_k`` and the mean velocity ``vbar_k`` over it: 1 when
-    every step goes along the motion, about 0 for rows in random order.
-    Steps at rest (noise) weigh little.
+    For a lag ``k``, the mean, weighted by ``|dx| |v|``, of the cosine between
+    each displacement ``dx = x_{i+k} - x_i`` and the velocities summed over
+    it: 1 when every stretch goes along the motion, about 0 for rows in
+    random order. Stretches at rest (noise) weigh little. The result is the
+    largest over ``lags``: with position noise larger than a step (recordings
+    dense in time), consecutive rows look random while stretches of a few
+    dozen rows still go along the motion; rows in random order look random
+    at every lag.
 
     Parameters
     ----------
     X, velocities : ndarray of shape (n_samples, n_dims)
     demos : list of ndarray of int
         Each demonstration's rows, in the order to test.
+    lags : tuple of int, default=(1, 4, 16, 64)
 
     Returns
     -------
@@ -140,15 +149,31 @@ def time_order_consistency(X, velocities, demos):
     1.0
     >>> time_order_consistency(X, V, [np.arange(50)[::-1]]) < 0
     True
+    >>> noisy = X + np.random.default_rng(0).uniform(-0.1, 0.1, X.shape)  # 5 steps
+    >>> bool(time_order_consistency(noisy, V, [np.arange(50)], lags=(1,)) < 0.5)
+    True
+    >>> bool(time_order_consistency(noisy, V, [np.arange(50)]) > 0.9)
+    True
     """
-    dots, norms = 0.0, 0.0
-    for demo in demos:
-        steps = np.diff(X[demo], axis=0)
-        mean_velocity = 0.5 * (velocities[demo][1:] + velocities[demo][:-1])
-        dots += float(np.sum(steps * mean_velocity))
-        norms += float(np.sum(np.linalg.norm(steps, axis=1)
-                              * np.linalg.norm(mean_velocity, axis=1)))
-    return dots / norms if norms > 0 else 1.0
+    best = None
+    for lag in lags:
+        dots, norms = 0.0, 0.0
+        for demo in demos:
+            if len(demo) <= lag:
+                continue
+            positions, v = X[demo], velocities[demo]
+            # velocities summed over each stretch (trapezoids): the motion it implies
+            mean = 0.5 * (v[1:] + v[:-1])
+            running = np.vstack([np.zeros((1, v.shape[1])), np.cumsum(mean, axis=0)])
+            motion = running[lag:] - running[:-lag]
+            displacement = positions[lag:] - positions[:-lag]
+            dots += float(np.sum(displacement * motion))
+            norms += float(np.sum(np.linalg.norm(displacement, axis=1)
+                                  * np.linalg.norm(motion, axis=1)))
+        if norms > 0:
+            value = dots / norms
+            best = value if best is None else max(best, value)
+    return 1.0 if best is None else best
 
 
 def _canonical_order(X, velocities):
