@@ -297,5 +297,7 @@ def test_time_to_target_holds_from_the_corners_of_the_data_box(lasa):
     distance = np.linalg.norm(paths[:, -1] - model.attractor_, axis=1)
     assert np.all(distance <= 0.01 * model.axis_scale_.max())
     assert model.time_to_target(0.1) < bound  # a larger ball is reached sooner
-    no_rate = PolynomialDSRegressor(alpha=1, beta=1).fit(sine.data, sine.target)
-    assert no_rate.time_to_target(0.01) >= 0  # proved rate from the margins alone, or inf
+    # without a requested rate the margins alone prove a slower decay: a longer bound
+    no_rate = PolynomialDSRegressor(alpha=1, beta=1).fit(sine.data, sine.target,
+                                                         groups=sine.groups)
+    assert bound < no_rate.time_to_target(0.01) < np.inf

@@ -29,8 +29,10 @@ from fractions import Fraction
 from math import lcm
 
 import numpy as np
+from scipy import linalg
 
 from ._conic import triangle_indices
+from ._sos import Certificate, _decrease_rate
 
 __all__ = [
     "ExactArray",
@@ -286,11 +288,6 @@ def _bareiss_positive_definite(M):
     return True
 
 
-def _exact_matrix(matrix):
-    # a float matrix (symmetric or not) as an ExactArray
-    return exact_array(np.asarray(matrix, dtype=float))
-
-
 def _combine(terms):
     """``sum_k c_k * M_k`` exactly, for ExactArrays ``M_k`` and int ``c_k``;
     returns the integer matrix of the sum up to one positive factor."""
@@ -386,12 +383,10 @@ def exact_decrease_certificate(structure, lyapunov_gram, coef, gram, *, eps):
         ``proof="exact"``; ``gram`` holds the nearest floats of the exactly
         repaired ``G`` (the proof itself is not rounded).
     """
-    from ._sos import Certificate, _decrease_rate  # noqa: PLC0415 (_sos does not import this module)
-
     Q = np.asarray(lyapunov_gram, dtype=float)
     p = exact_decrease_coefficients(structure, Q, coef)
     repaired, unmatched = exact_repaired_gram(structure, p, gram)
-    exact_q = _exact_matrix(Q)
+    exact_q = exact_array(Q)
     # decided on the integers: a float of a nonzero coefficient may round to 0
     top_nonzero = any(int(v) != 0 for v in unmatched.values)
     top_residual = _max_abs(unmatched)
@@ -444,8 +439,6 @@ def _produced_float(structure, gram):
 def _decay_estimate(G, Q, positions):
     # largest gamma with G - gamma E_Q >= 0, in floats: the smallest generalised
     # eigenvalue of (Schur complement of G on m's rows, Q)
-    from scipy import linalg  # noqa: PLC0415
-
     rest = np.setdiff1d(np.arange(G.shape[0]), positions)
     A = G[np.ix_(positions, positions)]
     try:
@@ -478,8 +471,6 @@ def exact_quadratic_check(P, A):
         definite for every ``k``, so ``Vdot <= -gamma V`` along any convex
         combination of the ``A_k`` (the mixture); 0.0 if none is proved.
     """
-    from scipy import linalg  # noqa: PLC0415
-
     P = np.asarray(P, dtype=float)
     A = np.asarray(A, dtype=float)
     exact_p = exact_array(P)
