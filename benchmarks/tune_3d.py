@@ -27,7 +27,7 @@ from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor, PolynomialDSReg
 from plyds_sklearn.datasets import make_manipulation_demos, manipulation_task_names
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
-from .tune_defaults import with_decay_rate
+from .tune_defaults import smoothing_rule, with_decay_rate
 
 TUNING_SEED = 1  # the benchmark's demonstrations are recorded with seed 0
 CONFIGS = {
@@ -67,6 +67,14 @@ CONFIGS = {
     "default": [{}],
     # the proved decay Vdot <= -gamma V (tune_defaults' "decay")
     "decay": [{"decay_per_duration": c} for c in (0.0, 0.3, 1.0, 2.0, 4.0)],
+    # tune_defaults' "terminal"
+    "terminal": [{"terminal_per_duration": c} for c in (0.0, 5.0, 10.0, 20.0)],
+    # tune_defaults' "smoothing_constant"
+    "smoothing_constant": [{"smoothing_constant": c} for c in (3e-5, 3e-6, 3e-7, 0.0)],
+    "smoothing_power": [{"smoothing_power": p} for p in (1.0, 2.0, 3.0, 4.0)],
+    # ... with the final approach's rate asked as well
+    "smoothing_power_terminal": [{"smoothing_power": p, "terminal_per_duration": 5.0}
+                                 for p in (2.0, 3.0, 4.0)],
     # the search offered no trim at all too (each demonstration's own time step)
     "search_trim_none": [{"search": {"scoring": "rollout_mse", "trim_starts": [0.02, 0.05, 0.1],
                                      "smoothings": [1e-6]}},
@@ -93,12 +101,17 @@ def _split(task, split, configs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for config in [None, *configs]:
-            model = _estimator(None if config is None else with_decay_rate(
-                config, data.data[train], data.target[train], data.groups[train]))
+            params = None if config is None else with_decay_rate(
+                config, data.data[train], data.target[train], data.groups[train])
+            rule = ({} if params is None else
+                    {"constant": params.pop("smoothing_constant", None),
+                     "power": params.pop("smoothing_power", None)})
+            model = _estimator(params)
             # the search's folds are whole demonstrations
             groups = ({"groups": data.groups[train]}
                       if isinstance(model, PolynomialDSRegressorCV) else {})
-            model.fit(data.data[train], data.target[train], **groups)
+            with smoothing_rule(**rule):
+                model.fit(data.data[train], data.target[train], **groups)
             errors = reproduction_errors(model, [d.pos for d in held_out],
                                          dt=[d.dt for d in held_out])
             rows.append({"config": "LPV-DS" if config is None else json.dumps(config),

@@ -13,7 +13,11 @@ the worst motion's DTW ratio, and the number of validation rollouts that
 end further than 1% of the data's extent from the target::
 
     python -m benchmarks.tune_defaults [--configs smoothing|rollout|NAME ...]
-        [--n-jobs 2] [--out benchmarks/results/tuning]
+        [--set lasa|routes] [--n-jobs 2] [--out benchmarks/results/tuning]
+
+``--set routes`` evaluates the same configurations on the six composed
+multi-route motions of ``benchmarks.multi_route`` (its tuning set; train on
+demonstrations 0, 2, 4, 6, validate on 1, 3, 5, one fold per motion).
 
 With ``--out`` it writes ``tune_CONFIGS.md`` there (the tuning records of
 ``benchmarks/results/tuning/``), headed by the command, commit and date.
@@ -24,13 +28,15 @@ import json
 import sys
 import warnings
 from collections import defaultdict
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 from joblib import Parallel, delayed
 
 from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor
-from plyds_sklearn._core._scales import default_decay_rate
+from plyds_sklearn._core import _smoothness
+from plyds_sklearn._core._scales import rate_per_duration
 from plyds_sklearn._core._tube import default_lead_in, prior_samples
 from plyds_sklearn.datasets import lasa_motion_names, load_lasa
 
@@ -38,6 +44,7 @@ from ._provenance import header, provenance
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
 from .lasa import PAPER_MOTIONS
+from .multi_route import COMPOSED, TEST, TRAIN, load_motion
 
 TUNING_DEMOS = np.arange(4)
 # the comparisons that set the defaults (keyword arguments of the estimator)
@@ -74,6 +81,16 @@ CONFIGS = {
     # the proved decay Vdot <= -gamma V, gamma = c / the demonstrations' typical
     # duration (decay_rate="auto" is DECAY_PER_DURATION / that duration)
     "decay": [{"decay_per_duration": c} for c in (0.0, 0.3, 1.0, 2.0, 4.0)],
+    # the rate asked of the field's linearisation at the target, c / that duration
+    "terminal": [{"terminal_per_duration": c} for c in (0.0, 5.0, 10.0, 20.0)],
+    # smoothing="auto"'s constant per covered demonstration (3e-5 since
+    # 15 December), down to no curvature prior
+    "smoothing_constant": [{"smoothing_constant": c} for c in (3e-5, 3e-6, 3e-7, 0.0)],
+    # ... and its decline with the covered ground, constant / covered**power
+    "smoothing_power": [{"smoothing_power": p} for p in (1.0, 2.0, 3.0, 4.0)],
+    # ... with the final approach's rate asked as well
+    "smoothing_power_terminal": [{"smoothing_power": p, "terminal_per_duration": 5.0}
+                                 for p in (2.0, 3.0, 4.0)],
     "default": [{}],
 }
 
@@ -94,14 +111,16 @@ class IsotropicTrimRegressor(PolynomialDSRegressor):
 
 
 def with_decay_rate(config, X, y, groups):
-    """``config`` with ``decay_per_duration: c`` replaced by ``decay_rate`` =
-    ``c`` over the training demonstrations' typical duration (what
-    ``decay_rate="auto"`` computes for ``c = DECAY_PER_DURATION``)."""
+    """``config`` with ``decay_per_duration: c`` (``terminal_per_duration:
+    c``) replaced by ``decay_rate`` (``terminal_rate``) = ``c`` over the
+    training demonstrations' typical duration (what ``"auto"`` computes for
+    ``c = DECAY_PER_DURATION``, ``TERMINAL_PER_DURATION``)."""
     config = dict(config)
-    per_duration = config.pop("decay_per_duration", None)
-    if per_duration is not None:
-        demos = [np.flatnonzero(groups == g) for g in np.unique(groups)]
-        config["decay_rate"] = default_decay_rate(X, y, demos, per_duration=per_duration)
+    demos = [np.flatnonzero(groups == g) for g in np.unique(groups)]
+    for name in ("decay", "terminal"):
+        per_duration = config.pop(f"{name}_per_duration", None)
+        if per_duration is not None:
+            config[f"{name}_rate"] = rate_per_duration(X, y, demos, per_duration)
     return config
 
 
@@ -119,6 +138,26 @@ def _estimator_params(config, n_train):
     if per_demo is not None:
         params["smoothing"] = per_demo / n_train
     return params
+
+
+@contextmanager
+def smoothing_rule(constant=None, power=None):
+    """``smoothing="auto"`` as ``constant / covered**power`` instead of the
+    default constant and power (``None``: unchanged)."""
+    original = _smoothness._SMOOTHING_PER_DEMO, _smoothness._SMOOTHING_POWER
+    if constant is not None:
+        _smoothness._SMOOTHING_PER_DEMO = constant
+    if power is not None:
+        _smoothness._SMOOTHING_POWER = power
+    try:
+        yield
+    finally:
+        _smoothness._SMOOTHING_PER_DEMO, _smoothness._SMOOTHING_POWER = original
+
+
+def route_folds():
+    """(motion, train demos, validation demos) of the multi-route tuning set."""
+    return [(name, list(TRAIN), list(TEST)) for name in COMPOSED]
 
 
 def tuning_folds():
@@ -143,7 +182,7 @@ def _errors(model, motion, validation, X, y, va):
 
 
 def _fold(motion_name, train, validation, configs):
-    motion = load_lasa(motion_name)
+    motion = load_motion(motion_name) if motion_name in COMPOSED else load_lasa(motion_name)
     X, y, groups = motion.data, motion.target, motion.groups
     tr, va = np.isin(groups, train), np.isin(groups, validation)
     with warnings.catch_warnings():
@@ -153,7 +192,9 @@ def _fold(motion_name, train, validation, configs):
         rows = []
         for config in configs:
             params = with_decay_rate(config, X[tr], y[tr], groups[tr])
-            model = _estimator(params, len(train)).fit(X[tr], y[tr])
+            with smoothing_rule(params.pop("smoothing_constant", None),
+                                params.pop("smoothing_power", None)):
+                model = _estimator(params, len(train)).fit(X[tr], y[tr])
             errors = _errors(model, motion, validation, X, y, va)
             rows.append({"config": json.dumps(config), "motion": motion_name,
                          "n_train": len(train), "far": errors["far"],
@@ -172,7 +213,7 @@ def summarise(rows):
              "| motions > 2x (DTW) | rollouts > 1% away (LPV-DS) |",
              "|---|---|---|---|---|---|---|"]
     for config in dict.fromkeys(r["config"] for r in rows):
-        for n_train in (1, 3):
+        for n_train in sorted({r["n_train"] for r in rows}):
             group = [r for r in rows if r["config"] == config and r["n_train"] == n_train]
             per_motion = defaultdict(list)
             for r in group:
@@ -192,18 +233,21 @@ def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m benchmarks.tune_defaults",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--configs", nargs="+", default=["default"], choices=list(CONFIGS))
+    parser.add_argument("--set", choices=["lasa", "routes"], default="lasa")
     parser.add_argument("--n-jobs", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="two folds of one motion")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
     record = provenance(parser.prog, argv)
     configs = [c for name in args.configs for c in CONFIGS[name]]
-    folds = tuning_folds()[:2] if args.quick else tuning_folds()
+    folds = route_folds() if args.set == "routes" else tuning_folds()
+    folds = folds[:2] if args.quick else folds
     results = Parallel(n_jobs=args.n_jobs)(
         delayed(_fold)(*fold, configs) for fold in folds
     )
     report(summarise([row for rows in results for row in rows]), args.out,
-           f"tune_{'_'.join(args.configs)}.md", record)
+           f"tune_{'_'.join(args.configs)}{'_routes' if args.set == 'routes' else ''}.md",
+           record)
     return 0
 
 

@@ -21,7 +21,8 @@ from ._core._demonstrations import canonical_demonstrations
 from ._core._exact import time_to_ball
 from ._core._lyapunov import lyapunov_gradients, lyapunov_values
 from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
-from ._core._scales import axis_ratios, default_decay_rate
+from ._core._scales import (DECAY_PER_DURATION, TERMINAL_PER_DURATION, axis_ratios,
+                            rate_per_duration)
 from ._core._sos import half_degree_of_field, unverified_certificate
 from ._core._tube import training_samples
 from ._verify import verify_polynomial_certificate
@@ -116,6 +117,7 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         "solver_options": [dict, None],
         "on_uncertified": [StrOptions({"raise", "warn"})],
         "decay_rate": [Interval(Real, 0, None, closed="left"), StrOptions({"auto"})],
+        "terminal_rate": [Interval(Real, 0, None, closed="left"), StrOptions({"auto"})],
     }
     # the per-fit hyperparameters that PolynomialDSRegressorCV searches over
     _grid_constraints = {
@@ -157,23 +159,26 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
                 f"monomials (Q has trace 1 and Q >= eps I): use eps < {1 / n_basis:.3g}."
             )
 
-    def _fit_options(self, alpha, beta, smoothing, decay_rate):
+    def _fit_options(self, alpha, beta, smoothing, demos):
         """The keyword arguments of :func:`~._core._certified_fit.fit_certified_field`
-        for one candidate."""
+        for one candidate (``demos``: the per-axis demonstrations of
+        :meth:`_normalise`, which the ``"auto"`` rates read)."""
         return dict(
             alpha=alpha, beta=beta, lyapunov=self.lyapunov, eps=self.eps,
             lambda1=self.lambda1, lambda2=self.lambda2, smoothing=smoothing,
             max_iter=self.max_iter, tol=self.tol, solver=self.solver,
             solver_options=self.solver_options, output_scale=self._axis_ratio(),
-            decay_rate=decay_rate,
+            decay_rate=self._rate(self.decay_rate, DECAY_PER_DURATION, demos),
+            terminal_rate=self._rate(self.terminal_rate, TERMINAL_PER_DURATION, demos),
         )
 
-    def _decay_rate(self, demos):
-        """The decay rate to prove (time units of the data), ``decay_rate``
-        resolved on the per-axis ``demos`` of :meth:`_normalise`."""
-        if self.decay_rate == "auto":
-            return default_decay_rate(demos[0], demos[1], demos[3])
-        return float(self.decay_rate)
+    @staticmethod
+    def _rate(value, per_duration, demos):
+        """A rate parameter in the data's time units: ``"auto"`` is
+        ``per_duration`` over the per-axis ``demos``' typical duration."""
+        if value == "auto":
+            return rate_per_duration(demos[0], demos[1], demos[3], per_duration)
+        return float(value)
 
     def _store_fit(self, result, smoothing, demos):
         """Set the fitted attributes from a :class:`CertifiedField` (``demos``:

@@ -133,6 +133,15 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         over the demonstrations' typical duration
         (:func:`~plyds_sklearn._core._scales.typical_duration`). Whatever
         this is, ``certificate_.decay_rate`` reports the rate proved.
+    terminal_rate : float >= 0 or "auto", default="auto"
+        A rate ``r`` (per unit of the data's time) asked of the field's
+        linearisation ``A`` at the target: every eigenvalue of ``A`` has real
+        part at most ``-r`` (the f-step asks ``A^T Q_1 + Q_1 A <= -2 r Q_1``
+        of the quadratic part ``Q_1`` of ``V``), so that the final approach
+        takes a time of order ``1 / r`` instead of crawling. Unlike
+        ``decay_rate`` it constrains nothing away from the target. ``"auto"``
+        is :data:`~plyds_sklearn._core._scales.TERMINAL_PER_DURATION` over the
+        demonstrations' typical duration.
 
     Attributes
     ----------
@@ -295,6 +304,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         solver_options=None,
         on_uncertified="raise",
         decay_rate=0.0,
+        terminal_rate="auto",
     ):
         self.alpha = alpha
         self.beta = beta
@@ -314,6 +324,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         self.solver_options = solver_options
         self.on_uncertified = on_uncertified
         self.decay_rate = decay_rate
+        self.terminal_rate = terminal_rate
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y, sample_weight=None, groups=None):
@@ -364,6 +375,6 @@ class PolynomialDSRegressor(_BasePolynomialDS):
             trim_start=self.trim_start)
         result = fit_certified_field(
             Z, Zdot, sample_weight=weights,
-            **self._fit_options(alpha, beta, smoothing, self._decay_rate(demos)))
+            **self._fit_options(alpha, beta, smoothing, demos))
         return self._store_fit(result, smoothing, demos)
 

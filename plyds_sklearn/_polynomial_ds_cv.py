@@ -132,7 +132,7 @@ def _fit_candidate(model, params, data, demos, certified):
                               lyapunov_starts=data.starts.get(params["beta"])),
             exact=False,  # a fold's fit is scored, not returned: floating point suffices
             **model._fit_options(params["alpha"], params["beta"], params["smoothing"],
-                                 model._decay_rate(demos)),
+                                 demos),
         )
         model._store_fit(result, params["smoothing"], demos)
     return bool(result.certificate.verified)
@@ -276,7 +276,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         ``constraint_cost_ > 0.1``), when the search is run again with
         certified fold fits; with any other scoring, certified fold fits
         (see Notes). The refit on all the data is certified in every case.
-    lyapunov, attractor, lambda1, lambda2, tube_gain, eps, max_iter, tol, solver, solver_options, on_uncertified, decay_rate
+    lyapunov, attractor, lambda1, lambda2, tube_gain, eps, max_iter, tol, solver, solver_options, on_uncertified, decay_rate, terminal_rate
         As in :class:`PolynomialDSRegressor`, for every fit.
 
     Attributes
@@ -443,6 +443,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         solver_options=None,
         on_uncertified="raise",
         decay_rate=0.0,
+        terminal_rate="auto",
     ):
         self.alphas = alphas
         self.smoothings = smoothings
@@ -467,6 +468,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         self.solver_options = solver_options
         self.on_uncertified = on_uncertified
         self.decay_rate = decay_rate
+        self.terminal_rate = terminal_rate
 
     def _grid(self, n_dims):
         """The candidates: every combination of the grids' values, each value
@@ -678,7 +680,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
                 refits[key] = fit_certified_field(
                     Z, Zdot, sample_weight=weights,
                     **self._fit_options(params["alpha"], params["beta"],
-                                         params["smoothing"], self._decay_rate(demos)),
+                                         params["smoothing"], demos),
                 )
             result = refits[key]
             if result.certificate.verified:

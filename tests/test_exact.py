@@ -268,7 +268,7 @@ def test_a_requested_decay_rate_is_proved_and_bounds_the_rollouts(lasa):
 
 
 def test_decay_rate_auto_follows_the_demonstrations_time_scale(lasa):
-    from plyds_sklearn._core._scales import default_decay_rate, typical_duration
+    from plyds_sklearn._core._scales import rate_per_duration, typical_duration
 
     sine = lasa("Sine")
     demos = [np.flatnonzero(sine.groups == g) for g in range(7)]
@@ -276,7 +276,7 @@ def test_decay_rate_auto_follows_the_demonstrations_time_scale(lasa):
     assert duration == pytest.approx(np.median([d.dt * (len(d.pos) - 1) for d in sine.demos]),
                                      rel=0.02)
     # twice as fast a recording: half the duration, twice the rate
-    fast = default_decay_rate(sine.data, 2 * sine.target, demos, per_duration=1.0)
+    fast = rate_per_duration(sine.data, 2 * sine.target, demos, 1.0)
     assert fast == pytest.approx(2.0 / duration, rel=1e-9)
     with pytest.raises(ValueError, match="decay_rate"):
         PolynomialDSRegressor(decay_rate=-1.0).fit(sine.data, sine.target)

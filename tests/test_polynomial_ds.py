@@ -449,3 +449,46 @@ def test_trim_start_fits_the_demonstrations_without_their_acceleration_from_rest
     starts = X[np.cumsum([0] + [len(p) for p, _ in demos[:-2]])]
     assert np.all(np.linalg.norm(trimmed.predict(starts), axis=1)
                   > np.linalg.norm(untrimmed.predict(starts), axis=1))
+
+
+def _jacobian_at(model, point, step=1e-3):
+    """Central differences of ``predict`` (a polynomial: error O(step^2))."""
+    columns = []
+    for axis in range(len(point)):
+        shift = np.zeros(len(point))
+        shift[axis] = step
+        columns.append((model.predict([point + shift])[0]
+                        - model.predict([point - shift])[0]) / (2 * step))
+    return np.column_stack(columns)
+
+
+@pytest.mark.parametrize("rate", [4.0, 8.0])
+def test_terminal_rate_bounds_the_linearisation_at_the_target(lasa, rate):
+    sine = lasa("Sine")
+    free = PolynomialDSRegressor(alpha=3).fit(sine.data, sine.target, groups=sine.groups)
+    model = PolynomialDSRegressor(alpha=3, terminal_rate=rate).fit(
+        sine.data, sine.target, groups=sine.groups)
+    assert model.certificate_.verified and model.certificate_.proof == "exact"
+    slowest_free = np.max(np.linalg.eigvals(_jacobian_at(free, free.attractor_)).real)
+    slowest = np.max(np.linalg.eigvals(_jacobian_at(model, model.attractor_)).real)
+    # the constraint binds: without it the final approach is slower than asked
+    assert slowest_free > -rate
+    # A^T Q1 + Q1 A <= -2 r Q1 holds to the solver's tolerance, relative
+    assert slowest <= -rate * (1 - 1e3 * SOLVER_TOLERANCE)
+    # away from the target the field still follows the data
+    assert paper_mse(sine.target, model.predict(sine.data)) < 2 * paper_mse(
+        sine.target, free.predict(sine.data))
+
+
+def test_terminal_rate_auto_is_zero_or_per_duration(lasa):
+    from plyds_sklearn._core._scales import TERMINAL_PER_DURATION
+
+    sine = lasa("Sine")
+    auto = PolynomialDSRegressor(alpha=2, terminal_rate="auto").fit(
+        sine.data, sine.target, groups=sine.groups)
+    if TERMINAL_PER_DURATION == 0:
+        explicit = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target,
+                                                      groups=sine.groups)
+        assert_allclose(auto.coef_, explicit.coef_)
+    with pytest.raises(ValueError, match="terminal_rate"):
+        PolynomialDSRegressor(terminal_rate=-1.0).fit(sine.data, sine.target)

@@ -176,6 +176,33 @@ def decrease_shift(structure, lyapunov_gram, *, eps, high_degree_margin=HIGH_DEG
     return margins + decay * structure.lyapunov_embedding(lyapunov_gram)
 
 
+def add_terminal_rate(builder, structure, lyapunov_gram, rate):
+    """Constrain the linear block of ``G`` to exceed ``2 rate Q_1``.
+
+    ``Q_1`` is ``Q``'s block on the linear monomials, so ``z^T Q_1 z`` is the
+    quadratic part of ``V`` and ``z^T G_1 z`` that of ``-grad V . f``: the
+    constraint is on the field's linearisation ``A`` at the target alone,
+    ``A^T Q_1 + Q_1 A <= -2 rate Q_1``, so that near the target ``|z|_{Q_1}``
+    decays at least as ``exp(-rate t)``. Far from it nothing changes.
+    """
+    if rate == 0:
+        return
+    gram_linear = np.flatnonzero(structure.gram_exponents.sum(axis=1) == 1)
+    n_gram = structure.gram_exponents.shape[0]
+    size = gram_linear.size
+    rows, cols = triangle_indices(size)
+    full_rows, full_cols = triangle_indices(n_gram)
+    lookup = {(int(r), int(c)): k for k, (r, c) in enumerate(zip(full_rows, full_cols))}
+    picked = [lookup[(int(gram_linear[r]), int(gram_linear[c]))] for r, c in zip(rows, cols)]
+    select = sparse.csr_matrix((np.ones(len(picked)), (np.arange(len(picked)), picked)),
+                               shape=(len(picked), structure.n_gram_tri))
+    embedded = structure.lyapunov_embedding(lyapunov_gram)[np.ix_(gram_linear, gram_linear)]
+    builder.add_variables("terminal", len(picked))
+    builder.add_equality({"terminal": sparse.identity(len(picked)), "gram": -select},
+                         np.zeros(len(picked)))
+    builder.add_psd_triangle("terminal", size, shift=2.0 * rate * embedded)
+
+
 def field_program(structure, lyapunov_gram, R, B, transform, *, eps, lambda1, lambda2,
                   high_degree_margin=HIGH_DEGREE_MARGIN, output_scale=None, decay=0.0):
     """The f-step: regression of the field subject to the decrease condition.
@@ -370,7 +397,7 @@ class _Fitter:
 
     def __init__(self, Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
                  solver_options, output_scale=None, smoothing=0.0, cache=SearchCache(),
-                 decay_rate=0.0):
+                 decay_rate=0.0, terminal_rate=0.0):
         self.Z, self.Zdot, self.weights = Z, Zdot, weights
         self.structure = structure
         self.eps, self.lambda1, self.lambda2 = eps, lambda1, lambda2
@@ -383,6 +410,7 @@ class _Fitter:
         self.speed_scale = self.field_loss.speed_scale
         # the programs' time unit is the data's divided by speed_scale
         self.decay = float(decay_rate) / self.speed_scale
+        self.terminal = float(terminal_rate) / self.speed_scale
         factor = self.field_loss.factor
         self.R, self.B, self.transform = factor.R, factor.B, factor.transform
         # the elimination inverts R: only where the preconditioner could
@@ -415,12 +443,14 @@ class _Fitter:
                                    high_degree_margin=margin, decay=self.decay)
             reduced = reduced_field_program(self.structure, elimination, eps=self.eps,
                                             high_degree_margin=margin, shift=shift)
+            add_terminal_rate(reduced.builder, self.structure, lyapunov_gram, self.terminal)
             return reduced.builder, reduced.coefficients
         builder = field_program(
             self.structure, lyapunov_gram, self.R, self.B, self.transform,
             eps=self.eps, lambda1=self.lambda1, lambda2=self.lambda2,
             high_degree_margin=margin, output_scale=self.output_scale, decay=self.decay,
         )
+        add_terminal_rate(builder, self.structure, lyapunov_gram, self.terminal)
         n_dims = self.structure.n_dims
         return builder, lambda x: self.transform @ builder.block(x, "coef").reshape(-1, n_dims)
 
@@ -557,6 +587,7 @@ def fit_certified_field(
     cache=None,
     exact=True,
     decay_rate=0.0,
+    terminal_rate=0.0,
 ):
     """Fit ``zdot = f(z)`` and a Lyapunov function certifying ``z -> 0``.
 
@@ -602,6 +633,11 @@ def fit_certified_field(
         A rate ``gamma >= 0`` (per unit of the data's time) to prove on top:
         ``Vdot <= -gamma V`` everywhere (:func:`decrease_shift`), so that
         ``V`` falls by ``exp(-gamma t)`` from any start.
+    terminal_rate : float, default=0.0
+        A rate ``r >= 0`` (per unit of the data's time) asked of the field's
+        linearisation at the target (:func:`add_terminal_rate`): near the
+        target the distance decays at least as ``exp(-r t)``. It shapes the
+        fit only; the proof does not depend on it.
 
     Returns
     -------
@@ -618,7 +654,8 @@ def fit_certified_field(
     quadratic = lyapunov == "quadratic"
     structure = decrease_structure(n_dims, alpha, 1 if quadratic else beta)
     fitter = _Fitter(Z, Zdot, weights, structure, eps, lambda1, lambda2, solver,
-                     solver_options, output_scale, smoothing, cache, decay_rate=decay_rate)
+                     solver_options, output_scale, smoothing, cache, decay_rate=decay_rate,
+                     terminal_rate=terminal_rate)
     # V = |x - x*|^2 (isotropic in the user's coordinates) plus small higher terms
     Q_quadratic = quadratic_lyapunov_gram(
         structure.lyapunov_exponents, higher_weight=10 * eps,

@@ -2,13 +2,18 @@
 
 import numpy as np
 
-__all__ = ["DECAY_PER_DURATION", "MIN_AXIS_RATIO", "axis_ratios", "default_decay_rate",
-           "rms_speed", "typical_duration"]
+__all__ = ["DECAY_PER_DURATION", "MIN_AXIS_RATIO", "TERMINAL_PER_DURATION", "axis_ratios",
+           "rate_per_duration", "rms_speed", "typical_duration"]
 
 # decay_rate="auto": the proved Vdot <= -gamma V with gamma this many times the
 # reciprocal of the demonstrations' typical duration (benchmarks/results/tuning/
 # tune_decay.md)
 DECAY_PER_DURATION = 0.3
+
+# terminal_rate="auto": the rate asked of the field's linearisation at the
+# target, this many times the reciprocal of the typical duration
+# (benchmarks/results/tuning/tune_terminal.md)
+TERMINAL_PER_DURATION = 5.0
 
 # a coordinate that barely moves is scaled as if it spanned this fraction of
 # the largest one, not blown up
@@ -99,10 +104,19 @@ def typical_duration(Z, Zdot, demos):
     return float(np.median(durations)) if durations else float("nan")
 
 
-def default_decay_rate(Z, Zdot, demos, *, per_duration=None):
-    """``decay_rate="auto"``: :data:`DECAY_PER_DURATION` over :func:`typical_duration`
-    (0 when the duration is unknown)."""
-    per_duration = DECAY_PER_DURATION if per_duration is None else per_duration
+def rate_per_duration(Z, Zdot, demos, per_duration):
+    """A rate ``per_duration`` times the reciprocal of :func:`typical_duration`
+    (0 when the duration is unknown): what ``decay_rate="auto"`` and
+    ``terminal_rate="auto"`` compute.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 2.0, 201)
+    >>> Z = np.column_stack([np.cos(t), np.sin(t)])
+    >>> Zdot = np.column_stack([-np.sin(t), np.cos(t)])
+    >>> round(rate_per_duration(Z, Zdot, [np.arange(201)], 3.0), 3)
+    1.5
+    """
     duration = typical_duration(Z, Zdot, demos)
     if per_duration == 0 or not np.isfinite(duration) or duration <= 0:
         return 0.0

@@ -20,8 +20,10 @@ __all__ = ["curvature_gram", "curvature_factor", "default_smoothing", "smoothing
 
 # the box of the prior reaches this fraction of the data's width beyond it
 _BOX_WIDENING = 0.1
-# smoothing="auto": this weight divided by the demonstrations' covered ground (capped)
+# smoothing="auto": this weight divided by a power of the demonstrations' covered
+# ground (capped); benchmarks/results/tuning/tune_smoothing_power.md
 _SMOOTHING_PER_DEMO = 3e-5
+_SMOOTHING_POWER = 3.0
 _MAX_COUNTED_DEMOS = 30
 
 
@@ -142,28 +144,32 @@ def curvature_factor(exponents, lower, upper):
 def default_smoothing(n_demos):
     """The weight of the curvature prior for ``smoothing="auto"``.
 
-    ``3e-5 / n_demos``, with ``n_demos`` the demonstrations' worth of ground
-    the data cover (:func:`~plyds_sklearn._core._demonstrations.covered_demonstrations`:
+    ``3e-5 / n_demos**3``, with ``n_demos`` the demonstrations' worth of
+    ground the data cover
+    (:func:`~plyds_sklearn._core._demonstrations.covered_demonstrations`:
     demonstrations along distinct routes count one each, ground that several
-    pass within 1% of the extent of counts once), at most 30. The loss is a
-    mean over samples, and the samples of one demonstration are one
-    observation of the field's shape: each further demonstration along new
-    ground is another, so the prior's weight shrinks as they accumulate, as
-    a Bayesian prior's does against a likelihood; a demonstration repeated
-    along the same ground observes the same stretch of the field again and
-    shrinks it less. The cap bounds the effect of data given out of time
-    order (pieces of demonstrations that could not be chained).
+    pass within 1% of the extent of counts once), at most 30. From one
+    demonstration the prior is what makes the field usable between and
+    beyond it. Each further demonstration along new ground observes the field
+    along its own path and also fixes what it must do between the paths, so
+    the prior's weight shrinks faster than a Bayesian prior's against a
+    likelihood of independent observations (``1 / n``): measured, the best
+    weight falls from about ``3e-5`` for one demonstration to below ``1e-6``
+    for three and to ``1e-7`` for demonstrations along several routes, where
+    a smoother field cuts the corners between the routes. A demonstration
+    repeated along the same ground observes the same stretch again and
+    shrinks it less.
 
-    Both numbers were chosen on tuning data that no benchmark tests on: the
-    constant on the 18 LASA motions outside the paper protocol's eight,
-    demonstrations 1-4 only (``benchmarks/tune_defaults.py``; records
-    ``benchmarks/results/tuning/tune_smoothing_per_demo_degree.md`` and, for
-    counting covered ground rather than demonstrations,
-    ``benchmarks/results/tuning/tune_coverage.md``), the cap on simulated-arm
-    demonstrations (``benchmarks/tune_3d.py``; records
-    ``benchmarks/results/tuning/tune_3d.md`` and
-    ``benchmarks/results/tuning/tune_trim_start.md``). The measured figures
-    are in those records.
+    The constant, the power and the cap were chosen on tuning data that no
+    benchmark tests on: the 18 LASA motions outside the paper protocol's
+    eight, demonstrations 1-4 only (``benchmarks/tune_defaults.py``), the six
+    composed multi-route motions of ``benchmarks/multi_route.py`` (``--set
+    routes``) and simulated-arm demonstrations recorded with another seed
+    than the manipulation benchmark's (``benchmarks/tune_3d.py``). Records:
+    ``benchmarks/results/tuning/tune_smoothing_power.md`` (the power),
+    ``tune_smoothing_per_demo_degree.md`` (the constant),
+    ``tune_coverage.md`` (covered ground rather than a count) and
+    ``tune_3d.md`` (the cap).
 
     Parameters
     ----------
@@ -176,7 +182,8 @@ def default_smoothing(n_demos):
 
     Examples
     --------
-    >>> default_smoothing(1), default_smoothing(3), default_smoothing(100)
-    (3e-05, 1e-05, 1e-06)
+    >>> [float(f"{default_smoothing(n):.3g}") for n in (1, 3, 100)]
+    [3e-05, 1.11e-06, 1.11e-09]
     """
-    return _SMOOTHING_PER_DEMO / min(max(float(n_demos), 1.0), _MAX_COUNTED_DEMOS)
+    counted = min(max(float(n_demos), 1.0), _MAX_COUNTED_DEMOS)
+    return _SMOOTHING_PER_DEMO / counted**_SMOOTHING_POWER
