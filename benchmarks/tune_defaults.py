@@ -18,6 +18,10 @@ end further than 1% of the data's extent from the target::
 ``--set routes`` evaluates the same configurations on the six composed
 multi-route motions of ``benchmarks.multi_route`` (its tuning set; train on
 demonstrations 0, 2, 4, 6, validate on 1, 3, 5, one fold per motion).
+``--set scattered`` on trajectories from scattered starts: the 2-D and 3-D
+fields of ``benchmarks.known_systems``, five training and three validation
+trajectories from other starts than that benchmark's (seed ``100 + n_dims``
+against its ``n_dims``).
 
 With ``--out`` it writes ``tune_CONFIGS.md`` there (the tuning records of
 ``benchmarks/results/tuning/``), headed by the command, commit and date.
@@ -33,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 from joblib import Parallel, delayed
+from sklearn.utils import Bunch
 
 from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor
 from plyds_sklearn._core import _smoothness
@@ -44,7 +49,8 @@ from ._provenance import header, provenance
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
 from .lasa import PAPER_MOTIONS
-from .multi_route import COMPOSED, TEST, TRAIN, load_motion
+from .known_systems import make_systems, simulate
+from .multi_route import COMPOSED, TEST, TRAIN, _bunch, load_motion
 
 TUNING_DEMOS = np.arange(4)
 # the comparisons that set the defaults (keyword arguments of the estimator)
@@ -90,7 +96,12 @@ CONFIGS = {
     "smoothing_power": [{"smoothing_power": p} for p in (1.0, 2.0, 3.0, 4.0)],
     # ... with the final approach's rate asked as well
     "smoothing_power_terminal": [{"smoothing_power": p, "terminal_per_duration": 5.0}
-                                 for p in (2.0, 3.0, 4.0)],
+                                 for p in (1.0, 2.0, 3.0, 4.0)],
+    # each of the data-bending priors off in turn (the scattered-starts set)
+    "smoothing_power_reference": [{"smoothing_power": 1.0, "terminal_per_duration": 0.0},
+                                  {"smoothing_power": 2.0, "terminal_per_duration": 0.0}],
+    "priors_off": [{}, {"tube_width": 0.0}, {"lead_in": 0.0}, {"trim_start": 0.0},
+                   {"tube_width": 0.0, "lead_in": 0.0}],
     "default": [{}],
 }
 
@@ -155,6 +166,25 @@ def smoothing_rule(constant=None, power=None):
         _smoothness._SMOOTHING_PER_DEMO, _smoothness._SMOOTHING_POWER = original
 
 
+SCATTERED = ("poly-2d", "tanh-2d", "twist-2d", "poly-3d", "tanh-3d")
+
+
+def scattered_motion(name):
+    """Five training and three validation trajectories of a known system from
+    scattered starts, laid out as :func:`plyds_sklearn.datasets.load_lasa`."""
+    system = make_systems()[name]
+    data = simulate(system, n_train=5, n_test=3, n_samples=400, seed=100 + system.n_dims)
+    train = [(data["X"][data["groups"] == g], data["y"][data["groups"] == g])
+             for g in range(5)]
+    demos = [Bunch(pos=pos, vel=vel, dt=data["dt"]) for pos, vel in train + data["test"]]
+    return _bunch(name, demos, np.zeros(system.n_dims), data["dt"])
+
+
+def scattered_folds():
+    """(motion, train demos, validation demos) of the scattered-starts set."""
+    return [(name, list(range(5)), [5, 6, 7]) for name in SCATTERED]
+
+
 def route_folds():
     """(motion, train demos, validation demos) of the multi-route tuning set."""
     return [(name, list(TRAIN), list(TEST)) for name in COMPOSED]
@@ -182,7 +212,12 @@ def _errors(model, motion, validation, X, y, va):
 
 
 def _fold(motion_name, train, validation, configs):
-    motion = load_motion(motion_name) if motion_name in COMPOSED else load_lasa(motion_name)
+    if motion_name in COMPOSED:
+        motion = load_motion(motion_name)
+    elif motion_name in SCATTERED:
+        motion = scattered_motion(motion_name)
+    else:
+        motion = load_lasa(motion_name)
     X, y, groups = motion.data, motion.target, motion.groups
     tr, va = np.isin(groups, train), np.isin(groups, validation)
     with warnings.catch_warnings():
@@ -233,20 +268,21 @@ def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m benchmarks.tune_defaults",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--configs", nargs="+", default=["default"], choices=list(CONFIGS))
-    parser.add_argument("--set", choices=["lasa", "routes"], default="lasa")
+    parser.add_argument("--set", choices=["lasa", "routes", "scattered"], default="lasa")
     parser.add_argument("--n-jobs", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="two folds of one motion")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
     record = provenance(parser.prog, argv)
     configs = [c for name in args.configs for c in CONFIGS[name]]
-    folds = route_folds() if args.set == "routes" else tuning_folds()
+    folds = {"routes": route_folds, "scattered": scattered_folds,
+             "lasa": tuning_folds}[args.set]()
     folds = folds[:2] if args.quick else folds
     results = Parallel(n_jobs=args.n_jobs)(
         delayed(_fold)(*fold, configs) for fold in folds
     )
     report(summarise([row for rows in results for row in rows]), args.out,
-           f"tune_{'_'.join(args.configs)}{'_routes' if args.set == 'routes' else ''}.md",
+           f"tune_{'_'.join(args.configs)}{'' if args.set == 'lasa' else '_' + args.set}.md",
            record)
     return 0
 

@@ -129,9 +129,9 @@ def test_auto_smoothing_follows_the_ground_covered_not_the_count(lasa):
     once = PolynomialDSRegressor(alpha=3, beta=1).fit(X[distinct], y[distinct],
                                                       groups=groups[distinct])
     thrice = PolynomialDSRegressor(alpha=3, beta=1).fit(X, y, groups=groups)
-    assert once.smoothing_ == pytest.approx(3e-5 / n_covered**3)
-    # a count would have given 3e-5 / 9**3, a 27th of it
-    assert thrice.smoothing_ == pytest.approx(once.smoothing_, rel=0.3)
+    assert once.smoothing_ == pytest.approx(3e-5 / n_covered**2)
+    # a count would have given 3e-5 / 9**2, a ninth of it
+    assert thrice.smoothing_ == pytest.approx(once.smoothing_, rel=0.2)
     held_out = motion.demos[5]
     speed = np.sqrt(np.mean(np.sum(held_out.vel**2, axis=1)))
     gap = np.sqrt(np.mean(np.sum((once.predict(held_out.pos) - thrice.predict(held_out.pos))**2,

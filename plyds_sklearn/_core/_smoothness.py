@@ -23,7 +23,7 @@ _BOX_WIDENING = 0.1
 # smoothing="auto": this weight divided by a power of the demonstrations' covered
 # ground (capped); benchmarks/results/tuning/tune_smoothing_power.md
 _SMOOTHING_PER_DEMO = 3e-5
-_SMOOTHING_POWER = 3.0
+_SMOOTHING_POWER = 2.0
 _MAX_COUNTED_DEMOS = 30
 
 
@@ -144,7 +144,7 @@ def curvature_factor(exponents, lower, upper):
 def default_smoothing(n_demos):
     """The weight of the curvature prior for ``smoothing="auto"``.
 
-    ``3e-5 / n_demos**3``, with ``n_demos`` the demonstrations' worth of
+    ``3e-5 / n_demos**2``, with ``n_demos`` the demonstrations' worth of
     ground the data cover
     (:func:`~plyds_sklearn._core._demonstrations.covered_demonstrations`:
     demonstrations along distinct routes count one each, ground that several
@@ -153,12 +153,20 @@ def default_smoothing(n_demos):
     beyond it. Each further demonstration along new ground observes the field
     along its own path and also fixes what it must do between the paths, so
     the prior's weight shrinks faster than a Bayesian prior's against a
-    likelihood of independent observations (``1 / n``): measured, the best
-    weight falls from about ``3e-5`` for one demonstration to below ``1e-6``
-    for three and to ``1e-7`` for demonstrations along several routes, where
-    a smoother field cuts the corners between the routes. A demonstration
-    repeated along the same ground observes the same stretch again and
-    shrinks it less.
+    likelihood of independent observations (``1 / n``). Measured on the
+    tuning sets below (geometric-mean ratios to LPV-DS, powers 1 / 2 / 3):
+    held-out rollout DTW from three LASA demonstrations 0.684 / 0.667 /
+    0.646, on composed multi-route motions 0.861 / 0.828 / 0.799, on 3-D arm
+    demonstrations 0.894 / 0.787 / 0.741 (time-aligned rollout MSE 0.944 /
+    0.919 / 0.938), one demonstration unchanged; but from five trajectories
+    of a known system from scattered starts the held-out velocity error
+    grows 33 / 72 / 168 times LPV-DS's: there the tube and lead-in priors
+    assert a contraction onto each trajectory that the system does not
+    have, and the curvature prior was what held them in check (without
+    those two priors the same fits give 9). The power 2 keeps most of the
+    gains where demonstrations follow routes and costs the least where they
+    do not. A demonstration repeated along the same ground observes the same
+    stretch again and shrinks it less.
 
     The constant, the power and the cap were chosen on tuning data that no
     benchmark tests on: the 18 LASA motions outside the paper protocol's
@@ -183,7 +191,7 @@ def default_smoothing(n_demos):
     Examples
     --------
     >>> [float(f"{default_smoothing(n):.3g}") for n in (1, 3, 100)]
-    [3e-05, 1.11e-06, 1.11e-09]
+    [3e-05, 3.33e-06, 3.33e-08]
     """
     counted = min(max(float(n_demos), 1.0), _MAX_COUNTED_DEMOS)
     return _SMOOTHING_PER_DEMO / counted**_SMOOTHING_POWER
