@@ -21,7 +21,7 @@ from ._core._demonstrations import canonical_demonstrations
 from ._core._exact import time_to_ball
 from ._core._lyapunov import lyapunov_gradients, lyapunov_values
 from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
-from ._core._scales import (DECAY_PER_DURATION, TERMINAL_PER_DURATION, axis_ratios,
+from ._core._scales import (DECAY_PER_DURATION, axis_ratios, default_terminal_rate,
                             rate_per_duration)
 from ._core._sos import half_degree_of_field, unverified_certificate
 from ._core._tube import training_samples
@@ -168,17 +168,11 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             lambda1=self.lambda1, lambda2=self.lambda2, smoothing=smoothing,
             max_iter=self.max_iter, tol=self.tol, solver=self.solver,
             solver_options=self.solver_options, output_scale=self._axis_ratio(),
-            decay_rate=self._rate(self.decay_rate, DECAY_PER_DURATION, demos),
-            terminal_rate=self._rate(self.terminal_rate, TERMINAL_PER_DURATION, demos),
+            decay_rate=(rate_per_duration(demos[0], demos[1], demos[3], DECAY_PER_DURATION)
+                        if self.decay_rate == "auto" else float(self.decay_rate)),
+            terminal_rate=(default_terminal_rate(demos[0], demos[1], demos[3])
+                           if self.terminal_rate == "auto" else float(self.terminal_rate)),
         )
-
-    @staticmethod
-    def _rate(value, per_duration, demos):
-        """A rate parameter in the data's time units: ``"auto"`` is
-        ``per_duration`` over the per-axis ``demos``' typical duration."""
-        if value == "auto":
-            return rate_per_duration(demos[0], demos[1], demos[3], per_duration)
-        return float(value)
 
     def _store_fit(self, result, smoothing, demos):
         """Set the fitted attributes from a :class:`CertifiedField` (``demos``:

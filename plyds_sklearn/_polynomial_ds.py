@@ -62,7 +62,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         field (normalised coordinates and velocities, as the loss), exactly
         (see Notes). It keeps the field from bending freely between and
         beyond the demonstrations. ``"auto"`` is ``3e-5`` divided by the
-        demonstrations' worth of ground the data cover: one per
+        square of the demonstrations' worth of ground the data cover: one per
         demonstration along its own route, ground that several share
         counted once (at most 30; see
         :func:`~plyds_sklearn._core._smoothness.default_smoothing`);
@@ -140,8 +140,11 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         of the quadratic part ``Q_1`` of ``V``), so that the final approach
         takes a time of order ``1 / r`` instead of crawling. Unlike
         ``decay_rate`` it constrains nothing away from the target. ``"auto"``
-        is :data:`~plyds_sklearn._core._scales.TERMINAL_PER_DURATION` over the
-        demonstrations' typical duration.
+        (:func:`~plyds_sklearn._core._scales.default_terminal_rate`) is
+        :data:`~plyds_sklearn._core._scales.TERMINAL_PER_DURATION` (5) over the
+        demonstrations' typical duration, but at most half the rate at which
+        they themselves close in on the target (a slowly damped system is
+        not asked to arrive faster than its demonstrations do).
 
     Attributes
     ----------

@@ -301,3 +301,26 @@ def test_time_to_target_holds_from_the_corners_of_the_data_box(lasa):
     no_rate = PolynomialDSRegressor(alpha=1, beta=1).fit(sine.data, sine.target,
                                                          groups=sine.groups)
     assert bound < no_rate.time_to_target(0.01) < np.inf
+
+
+def test_fit_falls_back_to_the_next_verified_pair_when_the_exact_proof_fails(
+        lasa, monkeypatch):
+    import dataclasses
+
+    from plyds_sklearn._core import _certified_fit
+
+    sine = lasa("Sine")
+    proved = []
+
+    def refuse_the_first(structure, Q, coef, gram, **kwargs):
+        certificate = exact_decrease_certificate(structure, Q, coef, gram, **kwargs)
+        proved.append(coef)
+        if len(proved) == 1:
+            return dataclasses.replace(certificate, verified=False)
+        return certificate
+
+    monkeypatch.setattr(_certified_fit, "exact_decrease_certificate", refuse_the_first)
+    model = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target, groups=sine.groups)
+    assert len(proved) == 2 and not np.array_equal(proved[0], proved[1])
+    assert model.certificate_.verified and model.certificate_.proof == "exact"
+    assert verify_certificate(model).verified  # the fallback pair, proved anew

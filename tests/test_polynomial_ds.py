@@ -480,15 +480,17 @@ def test_terminal_rate_bounds_the_linearisation_at_the_target(lasa, rate):
         sine.target, free.predict(sine.data))
 
 
-def test_terminal_rate_auto_is_zero_or_per_duration(lasa):
-    from plyds_sklearn._core._scales import TERMINAL_PER_DURATION
+def test_terminal_rate_auto_never_outpaces_the_demonstrations(spiral_demos):
+    from plyds_sklearn._core._scales import approach_rate, default_terminal_rate
 
-    sine = lasa("Sine")
-    auto = PolynomialDSRegressor(alpha=2, terminal_rate="auto").fit(
-        sine.data, sine.target, groups=sine.groups)
-    if TERMINAL_PER_DURATION == 0:
-        explicit = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target,
-                                                      groups=sine.groups)
-        assert_allclose(auto.coef_, explicit.coef_)
+    X, y, groups = spiral_demos
+    demos = [np.flatnonzero(groups == g) for g in np.unique(groups)]
+    # a lightly damped spiral closes in on the target more slowly than
+    # 5 / duration: "auto" asks half its own rate, which the system meets
+    rate = default_terminal_rate(X, y, demos)
+    assert 0 < rate == pytest.approx(0.5 * approach_rate(X, y, demos), rel=1e-12)
+    auto = PolynomialDSRegressor(alpha=2).fit(X, y, groups=groups)
+    off = PolynomialDSRegressor(alpha=2, terminal_rate=0.0).fit(X, y, groups=groups)
+    assert auto.score(X, y) > 0.99 and off.score(X, y) > 0.99
     with pytest.raises(ValueError, match="terminal_rate"):
-        PolynomialDSRegressor(terminal_rate=-1.0).fit(sine.data, sine.target)
+        PolynomialDSRegressor(terminal_rate=-1.0).fit(X, y)

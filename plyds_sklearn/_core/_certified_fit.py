@@ -142,11 +142,13 @@ class _Candidate:
 
 
 class _Selection:
-    """The best verified candidate so far and the last one tried."""
+    """The best verified candidate so far, the last one tried and every
+    verified one (the fallbacks of the exact proof)."""
 
     def __init__(self):
         self.best = None
         self.last = None
+        self.verified = []
 
     def consider(self, candidate):
         """Keep ``candidate`` (None: its solve failed) if it verifies and
@@ -154,11 +156,25 @@ class _Selection:
         if candidate is None:
             return False
         self.last = candidate
-        if not candidate.certificate.verified or (
-                self.best is not None and candidate.objective >= self.best.objective):
+        if not candidate.certificate.verified:
+            return False
+        self.verified.append(candidate)
+        if self.best is not None and candidate.objective >= self.best.objective:
             return False
         self.best = candidate
         return True
+
+    def proved(self, prove):
+        """The verified candidate of lowest objective whose certificate
+        ``prove(candidate)`` verifies, with that certificate; when none does,
+        the best candidate and its failed certificate."""
+        first = None
+        for candidate in sorted(self.verified, key=lambda c: c.objective):
+            certificate = prove(candidate)
+            if certificate.verified:
+                return candidate, certificate
+            first = first or (candidate, certificate)
+        return first
 
 
 def decrease_shift(structure, lyapunov_gram, *, eps, high_degree_margin=HIGH_DEGREE_MARGIN,
@@ -689,8 +705,10 @@ def fit_certified_field(
         )
     certificate = chosen.certificate
     if exact and certificate.verified:
-        certificate = exact_decrease_certificate(
-            structure, chosen.lyapunov_gram, chosen.coef, certificate.gram, eps=eps)
+        # the floating-point check passed; should the exact proof not, the next
+        # verified candidate is tried before the fit is called uncertified
+        chosen, certificate = selection.proved(lambda c: exact_decrease_certificate(
+            structure, c.lyapunov_gram, c.coef, c.certificate.gram, eps=eps))
     return CertifiedField(
         coef=chosen.coef,
         lyapunov_gram=chosen.lyapunov_gram,

@@ -2,8 +2,9 @@
 
 import numpy as np
 
-__all__ = ["DECAY_PER_DURATION", "MIN_AXIS_RATIO", "TERMINAL_PER_DURATION", "axis_ratios",
-           "rate_per_duration", "rms_speed", "typical_duration"]
+__all__ = ["DECAY_PER_DURATION", "MIN_AXIS_RATIO", "TERMINAL_PER_DURATION", "approach_rate",
+           "axis_ratios", "default_terminal_rate", "rate_per_duration", "rms_speed",
+           "typical_duration"]
 
 # decay_rate="auto": the proved Vdot <= -gamma V with gamma this many times the
 # reciprocal of the demonstrations' typical duration (benchmarks/results/tuning/
@@ -14,6 +15,11 @@ DECAY_PER_DURATION = 0.3
 # target, this many times the reciprocal of the typical duration
 # (benchmarks/results/tuning/tune_terminal.md)
 TERMINAL_PER_DURATION = 5.0
+# ... but at most this fraction of the rate at which the demonstrations
+# themselves approach the target, measured between these fractions of the
+# data's extent from it
+TERMINAL_FRACTION_OF_APPROACH = 0.5
+_APPROACH_SHELL = (0.01, 0.1)
 
 # a coordinate that barely moves is scaled as if it spanned this fraction of
 # the largest one, not blown up
@@ -121,3 +127,61 @@ def rate_per_duration(Z, Zdot, demos, per_duration):
     if per_duration == 0 or not np.isfinite(duration) or duration <= 0:
         return 0.0
     return float(per_duration / duration)
+
+
+def approach_rate(Z, Zdot, demos, *, shell=_APPROACH_SHELL):
+    """The rate at which the demonstrations close in on the target (the origin).
+
+    For each sample between ``shell[0]`` and ``shell[1]`` of the data's extent
+    from the origin, the radial rate ``-(z . zdot) / |z|^2`` (the rate of
+    decay of ``|z|``; for a linear field it is the real part of the
+    eigenvalue along which the sample approaches); the median over each
+    demonstration's samples, then over demonstrations.
+
+    Parameters
+    ----------
+    Z, Zdot : ndarray of shape (n_samples, n_dims)
+        Positions (target at the origin) and velocities.
+    demos : list of ndarray of int
+        Each demonstration's rows.
+    shell : (float, float), default=(0.01, 0.1)
+
+    Returns
+    -------
+    rate : float
+        ``nan`` when no demonstration has samples in the shell.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 5.0, 501)
+    >>> Z = np.exp(-0.8 * t)[:, None] * np.column_stack([np.cos(3 * t), np.sin(3 * t)])
+    >>> Zdot = Z @ np.array([[-0.8, 3.0], [-3.0, -0.8]])
+    >>> round(approach_rate(Z, Zdot, [np.arange(501)]), 6)
+    0.8
+    """
+    extent = float(np.max(np.ptp(Z, axis=0))) if len(Z) else 0.0
+    if extent <= 0:
+        return float("nan")
+    rates = []
+    for rows in demos:
+        z, zdot = Z[np.asarray(rows)], Zdot[np.asarray(rows)]
+        distance = np.linalg.norm(z, axis=1)
+        near = (distance > shell[0] * extent) & (distance <= shell[1] * extent)
+        if np.any(near):
+            rates.append(float(np.median(-np.sum(z[near] * zdot[near], axis=1)
+                                         / distance[near] ** 2)))
+    return float(np.median(rates)) if rates else float("nan")
+
+
+def default_terminal_rate(Z, Zdot, demos):
+    """``terminal_rate="auto"``: :data:`TERMINAL_PER_DURATION` over
+    :func:`typical_duration`, but at most :data:`TERMINAL_FRACTION_OF_APPROACH`
+    of :func:`approach_rate`, so that a system whose own final approach is
+    slow (a lightly damped linear one) is not asked to arrive faster than
+    its demonstrations do; 0 when the demonstrations recede from the target.
+    """
+    rate = rate_per_duration(Z, Zdot, demos, TERMINAL_PER_DURATION)
+    observed = approach_rate(Z, Zdot, demos)
+    if np.isfinite(observed):
+        rate = min(rate, TERMINAL_FRACTION_OF_APPROACH * max(observed, 0.0))
+    return rate
