@@ -35,7 +35,7 @@ from plyds_sklearn.safety import SafetyFilter, Sphere
 
 from ._provenance import provenance, table_header
 from .bench_speed import median_time
-from .lasa import PAPER_MOTIONS, write_csv
+from .lasa import PAPER_MOTIONS, read_rows, write_csv
 
 MANIPULATION_TASKS = ["prolonged_sine", "root_parabola", "pick_and_place"]
 
@@ -174,8 +174,30 @@ def main(argv=None):
                         choices=PAPER_MOTIONS + MANIPULATION_TASKS,
                         help="default: the paper's eight LASA motions and the 3-D tasks")
     parser.add_argument("--out", default=None)
+    parser.add_argument("--from-csv", action="store_true",
+                        help="only rebuild the table from <out>/safety.csv (after "
+                             "benchmarks.merge_rows)")
     args = parser.parse_args(argv)
     record = provenance(parser.prog, argv)
+    if args.from_csv:
+        from pathlib import Path
+
+        if args.out is None:
+            parser.error("--from-csv needs --out")
+        out = Path(args.out)
+        rows = sorted(read_rows(out / "safety.csv"),
+                      key=lambda r: (str(r["motion"]), str(r["method"])))
+        for r in rows:
+            r["n_starts"] = int(r["n_starts"])
+        planar = [r for r in rows if r["motion"] in PAPER_MOTIONS]
+        spatial = [r for r in rows if r["motion"] not in PAPER_MOTIONS]
+        table = "\n".join(f"## {title}\n\n{summarise(part)}" for title, part in (
+            ("2-D: the paper's eight LASA motions", planar),
+            ("3-D: the manipulation tasks (10 demonstrations each)", spatial)) if part)
+        print(table)
+        (out / "safety.md").write_text(
+            table_header(out / "safety.csv", record, rebuilt=True) + table)
+        return 0
     n_starts = 10 if args.quick else args.n_starts
     rows = []
     start = perf_counter()
