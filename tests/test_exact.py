@@ -298,8 +298,9 @@ def test_time_to_target_holds_from_the_corners_of_the_data_box(lasa):
     assert np.all(distance <= 0.01 * model.axis_scale_.max())
     assert model.time_to_target(0.1) < bound  # a larger ball is reached sooner
     # without a requested rate the margins alone prove a slower decay: a longer bound
-    no_rate = PolynomialDSRegressor(alpha=1, beta=1).fit(sine.data, sine.target,
-                                                         groups=sine.groups)
+    # (for a linear field and a quadratic V, terminal_rate is a global rate: off too)
+    no_rate = PolynomialDSRegressor(alpha=1, beta=1, terminal_rate=0.0).fit(
+        sine.data, sine.target, groups=sine.groups)
     assert bound < no_rate.time_to_target(0.01) < np.inf
 
 
