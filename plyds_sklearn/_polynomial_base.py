@@ -170,7 +170,7 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             solver_options=self.solver_options, output_scale=self._axis_ratio(),
             decay_rate=(rate_per_duration(demos[0], demos[1], demos[3], DECAY_PER_DURATION)
                         if self.decay_rate == "auto" else float(self.decay_rate)),
-            terminal_rate=(default_terminal_rate(demos[0], demos[1], demos[3])
+            terminal_rate=(default_terminal_rate(demos[0], demos[1], demos[3], alpha)
                            if self.terminal_rate == "auto" else float(self.terminal_rate)),
         )
 

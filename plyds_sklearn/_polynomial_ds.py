@@ -144,7 +144,8 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         :data:`~plyds_sklearn._core._scales.TERMINAL_PER_DURATION` (5) over the
         demonstrations' typical duration, but at most half the rate at which
         they themselves close in on the target (a slowly damped system is
-        not asked to arrive faster than its demonstrations do).
+        not asked to arrive faster than its demonstrations do), and 0 for
+        ``alpha <= 2``, where the field's linear part shapes it everywhere.
 
     Attributes
     ----------

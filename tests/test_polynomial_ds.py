@@ -487,10 +487,15 @@ def test_terminal_rate_auto_never_outpaces_the_demonstrations(spiral_demos):
     demos = [np.flatnonzero(groups == g) for g in np.unique(groups)]
     # a lightly damped spiral closes in on the target more slowly than
     # 5 / duration: "auto" asks half its own rate, which the system meets
-    rate = default_terminal_rate(X, y, demos)
+    rate = default_terminal_rate(X, y, demos, alpha=3)
     assert 0 < rate == pytest.approx(0.5 * approach_rate(X, y, demos), rel=1e-12)
-    auto = PolynomialDSRegressor(alpha=2).fit(X, y, groups=groups)
-    off = PolynomialDSRegressor(alpha=2, terminal_rate=0.0).fit(X, y, groups=groups)
+    auto = PolynomialDSRegressor(alpha=3).fit(X, y, groups=groups)
+    off = PolynomialDSRegressor(alpha=3, terminal_rate=0.0).fit(X, y, groups=groups)
     assert auto.score(X, y) > 0.99 and off.score(X, y) > 0.99
+    # a field of degree 3 is not asked for the rate: its linear part is all of it
+    assert default_terminal_rate(X, y, demos, alpha=2) == 0.0
+    assert_allclose(PolynomialDSRegressor(alpha=2).fit(X, y, groups=groups).coef_,
+                    PolynomialDSRegressor(alpha=2, terminal_rate=0.0).fit(
+                        X, y, groups=groups).coef_)
     with pytest.raises(ValueError, match="terminal_rate"):
         PolynomialDSRegressor(terminal_rate=-1.0).fit(X, y)

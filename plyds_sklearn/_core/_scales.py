@@ -20,6 +20,8 @@ TERMINAL_PER_DURATION = 5.0
 # data's extent from it
 TERMINAL_FRACTION_OF_APPROACH = 0.5
 _APPROACH_SHELL = (0.01, 0.1)
+# ... and not asked of fields of degree 2 * alpha - 1 <= 3
+_MAX_ALPHA_WITHOUT_TERMINAL = 2
 
 # a coordinate that barely moves is scaled as if it spanned this fraction of
 # the largest one, not blown up
@@ -173,13 +175,19 @@ def approach_rate(Z, Zdot, demos, *, shell=_APPROACH_SHELL):
     return float(np.median(rates)) if rates else float("nan")
 
 
-def default_terminal_rate(Z, Zdot, demos):
+def default_terminal_rate(Z, Zdot, demos, alpha):
     """``terminal_rate="auto"``: :data:`TERMINAL_PER_DURATION` over
     :func:`typical_duration`, but at most :data:`TERMINAL_FRACTION_OF_APPROACH`
     of :func:`approach_rate`, so that a system whose own final approach is
     slow (a lightly damped linear one) is not asked to arrive faster than
-    its demonstrations do; 0 when the demonstrations recede from the target.
+    its demonstrations do; 0 when the demonstrations recede from the target,
+    and 0 for fields of degree 3 or less (``alpha <= 2``), whose linear part
+    shapes them over the whole region: on the LASA ds-opt split of the paper
+    motions at ``alpha=2`` the rate raised the held-out velocity MSE from
+    47.8 to 63.2 (benchmarks/README.md, section 4).
     """
+    if alpha <= _MAX_ALPHA_WITHOUT_TERMINAL:
+        return 0.0
     rate = rate_per_duration(Z, Zdot, demos, TERMINAL_PER_DURATION)
     observed = approach_rate(Z, Zdot, demos)
     if np.isfinite(observed):
