@@ -465,7 +465,8 @@ def _jacobian_at(model, point, step=1e-3):
 @pytest.mark.parametrize("rate", [4.0, 8.0])
 def test_terminal_rate_bounds_the_linearisation_at_the_target(lasa, rate):
     sine = lasa("Sine")
-    free = PolynomialDSRegressor(alpha=3).fit(sine.data, sine.target, groups=sine.groups)
+    free = PolynomialDSRegressor(alpha=3, terminal_rate=0.0).fit(
+        sine.data, sine.target, groups=sine.groups)
     model = PolynomialDSRegressor(alpha=3, terminal_rate=rate).fit(
         sine.data, sine.target, groups=sine.groups)
     assert model.certificate_.verified and model.certificate_.proof == "exact"
