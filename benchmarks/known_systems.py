@@ -313,7 +313,7 @@ def field_error(model, system, X_train, n_points=20_000, seed=0):
 
 def _params(model):
     # the hyperparameters a fit chose (degrees, the search's smoothing, components)
-    keys = ("alpha_", "beta_", "smoothing_", "tube_width_", "n_components_")
+    keys = ("alpha_", "beta_", "smoothing_", "tube_width_", "n_components_", "flow_data_")
     return " ".join(f"{k.rstrip('_')}={getattr(model, k):.3g}"
                     if isinstance(getattr(model, k), float)
                     else f"{k.rstrip('_')}={getattr(model, k)}"

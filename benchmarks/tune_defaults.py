@@ -10,7 +10,9 @@ the geometric mean over folds of the held-out velocity MSE ratio and of the
 rollout relative-DTW ratio (rollouts from the validation demonstrations'
 starts for twice their duration, :func:`plyds_sklearn.metrics.reproduction_errors`),
 the worst motion's DTW ratio, and the number of validation rollouts that
-end further than 1% of the data's extent from the target::
+end further than 1% of the data's extent from the target (and on the
+scattered-starts set the geometric mean of the fitted field's relative error
+on the training data's box, as in ``benchmarks.known_systems``)::
 
     python -m benchmarks.tune_defaults [--configs smoothing|rollout|NAME ...]
         [--set lasa|routes] [--n-jobs 2] [--out benchmarks/results/tuning]
@@ -40,7 +42,7 @@ from joblib import Parallel, delayed
 from sklearn.utils import Bunch
 
 from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor
-from plyds_sklearn._core import _smoothness
+from plyds_sklearn._core import _smoothness, _tube
 from plyds_sklearn._core._scales import rate_per_duration
 from plyds_sklearn._core._tube import default_lead_in, prior_samples
 from plyds_sklearn.datasets import lasa_motion_names, load_lasa
@@ -49,7 +51,7 @@ from ._provenance import header, provenance
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
 from .lasa import PAPER_MOTIONS
-from .known_systems import make_systems, simulate
+from .known_systems import field_error, make_systems, simulate
 from .multi_route import COMPOSED, TEST, TRAIN, _bunch, load_motion
 
 TUNING_DEMOS = np.arange(4)
@@ -102,6 +104,14 @@ CONFIGS = {
                                   {"smoothing_power": 2.0, "terminal_per_duration": 0.0}],
     "priors_off": [{}, {"tube_width": 0.0}, {"lead_in": 0.0}, {"trim_start": 0.0},
                    {"tube_width": 0.0, "lead_in": 0.0}],
+    # the lead-in's reflection: through the start point, or across the hyperplane
+    # normal to the start's tangent (which keeps the path's curvature)
+    "lead_in_reflection": [{"lead_in_reflection": r} for r in ("point", "mirror")],
+    "lead_in_reflection_tube_off": [{"lead_in_reflection": r, "tube_width": 0.0}
+                                    for r in ("point", "mirror")],
+    # the priors only for demonstrations that start from rest (first speed below
+    # this fraction of the peak; 0: every demonstration)
+    "in_motion": [{"in_motion": f} for f in (0.0, 0.5)],
     "default": [{}],
 }
 
@@ -152,18 +162,33 @@ def _estimator_params(config, n_train):
 
 
 @contextmanager
-def smoothing_rule(constant=None, power=None):
-    """``smoothing="auto"`` as ``constant / covered**power`` instead of the
-    default constant and power (``None``: unchanged)."""
-    original = _smoothness._SMOOTHING_PER_DEMO, _smoothness._SMOOTHING_POWER
-    if constant is not None:
-        _smoothness._SMOOTHING_PER_DEMO = constant
-    if power is not None:
-        _smoothness._SMOOTHING_POWER = power
+def module_constants(module, **values):
+    """Set ``module``'s constants to ``values`` (those given as ``None`` stay)
+    for the duration of the block."""
+    values = {name: value for name, value in values.items() if value is not None}
+    original = {name: getattr(module, name) for name in values}
+    for name, value in values.items():
+        setattr(module, name, value)
     try:
         yield
     finally:
-        _smoothness._SMOOTHING_PER_DEMO, _smoothness._SMOOTHING_POWER = original
+        for name, value in original.items():
+            setattr(module, name, value)
+
+
+def smoothing_rule(constant=None, power=None):
+    """``smoothing="auto"`` as ``constant / covered**power`` instead of the
+    default constant and power (``None``: unchanged)."""
+    return module_constants(_smoothness, _SMOOTHING_PER_DEMO=constant, _SMOOTHING_POWER=power)
+
+
+def lead_in_rule(reflection=None, in_motion=None):
+    """Lead-in samples reflected by ``reflection`` ("point" or "mirror",
+    ``None``: unchanged) instead of the default; demonstrations start in
+    motion from ``in_motion`` of their peak speed (0: never; ``None``:
+    unchanged)."""
+    return module_constants(_tube, _LEAD_IN_REFLECTION=reflection,
+                            _IN_MOTION_FRACTION=in_motion)
 
 
 SCATTERED = ("poly-2d", "tanh-2d", "twist-2d", "poly-3d", "tanh-3d")
@@ -228,7 +253,9 @@ def _fold(motion_name, train, validation, configs):
         for config in configs:
             params = with_decay_rate(config, X[tr], y[tr], groups[tr])
             with smoothing_rule(params.pop("smoothing_constant", None),
-                                params.pop("smoothing_power", None)):
+                                params.pop("smoothing_power", None)), \
+                    lead_in_rule(params.pop("lead_in_reflection", None),
+                                 params.pop("in_motion", None)):
                 model = _estimator(params, len(train)).fit(X[tr], y[tr])
             errors = _errors(model, motion, validation, X, y, va)
             rows.append({"config": json.dumps(config), "motion": motion_name,
@@ -236,6 +263,8 @@ def _fold(motion_name, train, validation, configs):
                          "far_lpvds": reference["far"],
                          "mse_ratio": errors["mse"] / reference["mse"],
                          "dtw_ratio": errors["dtw"] / reference["dtw"]})
+            if motion_name in SCATTERED:  # the known field, on the training box
+                rows[-1]["field"] = field_error(model, make_systems()[motion_name], X[tr])
     return rows
 
 
@@ -244,9 +273,11 @@ def _geo(values):
 
 
 def summarise(rows):
+    fields = all("field" in r for r in rows)
     lines = ["| configuration | demos | MSE ratio | DTW ratio | worst motion (DTW) "
-             "| motions > 2x (DTW) | rollouts > 1% away (LPV-DS) |",
-             "|---|---|---|---|---|---|---|"]
+             "| motions > 2x (DTW) | rollouts > 1% away (LPV-DS) |"
+             + (" field error on the box |" if fields else ""),
+             "|---|---|---|---|---|---|---|" + ("---|" if fields else "")]
     for config in dict.fromkeys(r["config"] for r in rows):
         for n_train in sorted({r["n_train"] for r in rows}):
             group = [r for r in rows if r["config"] == config and r["n_train"] == n_train]
@@ -260,7 +291,8 @@ def summarise(rows):
                 f"| {_geo([r['dtw_ratio'] for r in group]):.3f} "
                 f"| {worst} {motion_dtw[worst]:.2f} "
                 f"| {sum(v > 2 for v in motion_dtw.values())} "
-                f"| {sum(r['far'] for r in group)} ({sum(r['far_lpvds'] for r in group)}) |")
+                f"| {sum(r['far'] for r in group)} ({sum(r['far_lpvds'] for r in group)}) |"
+                + (f" {_geo([r['field'] for r in group]):.3f} |" if fields else ""))
     return "\n".join(lines) + "\n"
 
 

@@ -1,30 +1,37 @@
 """
-Trajectories from scattered starts: the search switches the priors off
-======================================================================
+Trajectories from scattered starts: the defaults read them as a flow
+====================================================================
 
-The default priors of :class:`~plyds_sklearn.PolynomialDSRegressor` (the
-tube of corrective samples and the lead-in behind each start) assume a
-bundle of demonstrations along one route: they make the field contract onto
-the demonstrations and carry a start from behind them into the motion.
-Trajectories of a field recorded from starts spread over the region are
-another kind of data: there the priors only bias the field.
+The tube of corrective samples and the lead-in behind each start, two of
+the default priors of :class:`~plyds_sklearn.PolynomialDSRegressor`, are
+made for *recordings*: demonstrations of a skill that start from rest and
+follow a route. They make the field contract onto the demonstrations and
+carry a start from behind them into the motion. Trajectories of a running
+system, sampled from starts spread over the region while already in motion
+(simulated or logged data, a field to identify), are another kind of data:
+there the data themselves say what the field does between and behind them,
+and those priors would only bend it.
 
-:class:`~plyds_sklearn.PolynomialDSRegressorCV` tells the two apart. Its grid
-has tube widths ``(0, 0.05)`` and lead-ins ``(0, "auto")``, and it compares
-these prior settings by what they are for, the rollouts from the held-out
-demonstrations' starts; the default priors stay unless another setting's
-rollouts are more than 25% closer and better beyond the folds' noise.
-
-Here four trajectories of a known globally stable field (a saturated
-spiral, not polynomial) from starts on the border of a box train both
-estimators; the field error is measured on the box.
+``fit`` tells the two apart from the data: when at least two trajectories
+are given, most of them start in motion (their first speed at least half
+their peak) and their starts are scattered (the median distance between two
+starts at least half the median distance to the target), it reads them as a
+flow, fits them without the tube and the lead-in, and says so in
+``flow_data_`` (``data_kind`` overrides it). Here four trajectories of a known
+globally stable field (a saturated spiral, not polynomial) from starts on
+the border of a box train the estimator, and the field error is measured on
+the box. On the scattered-starts tuning set (five known 2-D and 3-D systems,
+``python -m benchmarks.tune_defaults --set scattered --configs in_motion``)
+reading such data as a flow took the field's error on the box from 0.322
+to 0.049 (geometric mean) and the held-out velocity MSE from 75 to 9.9
+times LPV-DS's.
 """
 
 import matplotlib.pyplot as plt
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from plyds_sklearn import PolynomialDSRegressor, PolynomialDSRegressorCV
+from plyds_sklearn import PolynomialDSRegressor
 
 A = np.array([[-0.6, -1.5], [1.5, -1.2]])  # Hurwitz: a stable spiral
 
@@ -45,13 +52,8 @@ y = field(X)
 groups = np.repeat(np.arange(len(paths)), len(t))
 
 default = PolynomialDSRegressor(alpha=3, beta=1).fit(X, y, groups=groups)
-search = PolynomialDSRegressorCV(alphas=[3], betas=[1], smoothings=[1e-5])
-search.fit(X, y, groups=groups)
-for row in search.prior_scores_:
-    print(f"tube {row['tube_width']:.2f}, lead-in {row['lead_in']:.2f}: held-out rollout "
-          f"relative DTW {row['rollout_error']:.4f}")
-print(f"chosen: tube_width_={search.tube_width_}, lead_in_={search.lead_in_}; "
-      f"certified {search.certificate_.verified}")
+print(f"read as a flow: flow_data_={default.flow_data_}; "
+      f"certified {default.certificate_.verified}")
 
 points = np.random.default_rng(0).uniform(X.min(axis=0), X.max(axis=0), size=(4000, 2))
 
@@ -63,17 +65,15 @@ def field_error(model):
                                                                          axis=1)))
 
 
-print(f"field error on the box: defaults {field_error(default):.3f}, "
-      f"search {field_error(search):.3f}")
+print(f"field error on the box: {field_error(default):.3f}")
 
 grid = np.linspace(-55.0, 55.0, 25)
 G = np.stack(np.meshgrid(grid, grid), axis=-1).reshape(-1, 2)
-fig, axes = plt.subplots(1, 3, figsize=(12, 4), sharex=True, sharey=True)
+fig, axes = plt.subplots(1, 2, figsize=(8.5, 4), sharex=True, sharey=True)
 for ax, (title, velocity) in zip(axes, [
         ("known field", field(G)),
-        (f"defaults (error {field_error(default):.2f})", default.predict(G)),
-        (f"search: tube {search.tube_width_:g}, lead-in {search.lead_in_:g} "
-         f"(error {field_error(search):.2f})", search.predict(G))]):
+        (f"fitted, read as a flow (error {field_error(default):.2f})",
+         default.predict(G))]):
     V = velocity.reshape(len(grid), len(grid), 2)
     ax.streamplot(grid, grid, V[..., 0], V[..., 1], color="0.6", density=0.9)
     for path in paths:

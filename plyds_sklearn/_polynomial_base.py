@@ -24,7 +24,7 @@ from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_e
 from ._core._scales import (DECAY_PER_DURATION, axis_ratios, default_terminal_rate,
                             rate_per_duration)
 from ._core._sos import half_degree_of_field, unverified_certificate
-from ._core._tube import training_samples
+from ._core._tube import flow_trajectories, training_samples
 from ._verify import verify_polynomial_certificate
 from ._version import __version__
 from .exceptions import CertificateError
@@ -118,6 +118,7 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         "on_uncertified": [StrOptions({"raise", "warn"})],
         "decay_rate": [Interval(Real, 0, None, closed="left"), StrOptions({"auto"})],
         "terminal_rate": [Interval(Real, 0, None, closed="left"), StrOptions({"auto"})],
+        "data_kind": [StrOptions({"auto", "recordings", "flow"})],
     }
     # the per-fit hyperparameters that PolynomialDSRegressorCV searches over
     _grid_constraints = {
@@ -148,7 +149,17 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         (:func:`~._core._tube.training_samples`)."""
         return training_samples(Z, Zdot, weights, demos, axis_ratio=self._axis_ratio(),
                                 tube_width=tube_width, tube_gain=self.tube_gain,
-                                lead_in=lead_in, trim_start=trim_start)
+                                lead_in=lead_in, trim_start=trim_start,
+                                flow=self._flow(Z, Zdot, demos))
+
+    def _flow(self, Z, Zdot, demos):
+        """Whether the demonstrations are read as trajectories of a running flow
+        (``data_kind`` resolved; per-axis ``Z``, ``Zdot`` read as the priors read
+        them, :func:`~._core._tube.training_samples`)."""
+        if self.data_kind == "auto":
+            ratio = self._axis_ratio()
+            return flow_trajectories(Z * ratio, Zdot * ratio, demos, axis_extent=ratio)
+        return self.data_kind == "flow"
 
     def _check_margin(self, beta):
         beta = 1 if self.lyapunov == "quadratic" else beta
@@ -221,6 +232,7 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         self.lyapunov_ = lyapunov
         self.certificate_ = certificate
         Z, Zdot, weights = demos[:3]
+        self.flow_data_ = self._flow(Z, Zdot, demos[3])
         residual = (self._field(Z) - Zdot) * self._axis_ratio()
         self.training_loss_ = 0.5 * float(weights @ np.sum(residual**2, axis=1)) * self.scale_**2
         self.fit_history_ = history

@@ -146,6 +146,18 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         they themselves close in on the target (a slowly damped system is
         not asked to arrive faster than its demonstrations do), and 0 for
         ``alpha <= 2``, where the field's linear part shapes it everywhere.
+    data_kind : {"auto", "recordings", "flow"}, default="auto"
+        What the demonstrations are. ``"recordings"``: demonstrations of a
+        skill that start from rest and follow routes, for which the tube and
+        lead-in priors are made. ``"flow"``: trajectories of a running
+        system sampled from scattered starts, where the data speak between
+        and behind the trajectories: no tube and no lead-in. ``"auto"``
+        reads it from the data: a flow when there are at least two
+        demonstrations, most start in motion (first speed at least half
+        their peak) and their starts are scattered (the median distance
+        between two starts at least half the median distance to the target;
+        :func:`~plyds_sklearn._core._tube.flow_trajectories`).
+        ``flow_data_`` says which was used.
 
     Attributes
     ----------
@@ -181,6 +193,11 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         The half-degrees used (``alpha`` and ``beta`` resolved).
     smoothing_ : float
         The weight of the curvature prior used (``smoothing`` resolved).
+    flow_data_ : bool
+        Whether the demonstrations were read as trajectories of a running
+        flow (``data_kind`` resolved). Then the tube and lead-in priors,
+        which are made for recordings that start from rest and follow
+        routes, were not used.
     training_loss_ : float
         ``1/(2N) sum |f(x) - xdot|^2`` on the training data, units of ``X``
         per time squared (weighted by ``sample_weight``).
@@ -309,6 +326,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         on_uncertified="raise",
         decay_rate=0.0,
         terminal_rate="auto",
+        data_kind="auto",
     ):
         self.alpha = alpha
         self.beta = beta
@@ -329,6 +347,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         self.on_uncertified = on_uncertified
         self.decay_rate = decay_rate
         self.terminal_rate = terminal_rate
+        self.data_kind = data_kind
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y, sample_weight=None, groups=None):

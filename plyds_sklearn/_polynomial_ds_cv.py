@@ -276,7 +276,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         ``constraint_cost_ > 0.1``), when the search is run again with
         certified fold fits; with any other scoring, certified fold fits
         (see Notes). The refit on all the data is certified in every case.
-    lyapunov, attractor, lambda1, lambda2, tube_gain, eps, max_iter, tol, solver, solver_options, on_uncertified, decay_rate, terminal_rate
+    lyapunov, attractor, lambda1, lambda2, tube_gain, eps, max_iter, tol, solver, solver_options, on_uncertified, decay_rate, terminal_rate, data_kind
         As in :class:`PolynomialDSRegressor`, for every fit.
 
     Attributes
@@ -284,6 +284,11 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
     alpha_, beta_, tube_width_, lead_in_, trim_start_, smoothing_ : int, int, float, float, float, float
         The chosen hyperparameters (of the refit on all data; ``lead_in_``
         resolved from ``"auto"``).
+    flow_data_ : bool
+        Whether the demonstrations were read as trajectories of a running
+        flow (``data_kind`` resolved). Then the tube and lead-in priors were
+        not used, and the search tried only the grid's settings without
+        them (``tube_width`` and ``lead_in`` 0), when it has them.
     best_index_ : int
         Index in ``cv_results_["params"]`` of the chosen combination: the
         first of ``selection_order_``, or with unconstrained fold fits the
@@ -444,6 +449,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         on_uncertified="raise",
         decay_rate=0.0,
         terminal_rate="auto",
+        data_kind="auto",
     ):
         self.alphas = alphas
         self.smoothings = smoothings
@@ -469,6 +475,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         self.on_uncertified = on_uncertified
         self.decay_rate = decay_rate
         self.terminal_rate = terminal_rate
+        self.data_kind = data_kind
 
     def _grid(self, n_dims):
         """The candidates: every combination of the grids' values, each value
@@ -563,6 +570,11 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         self.n_splits_ = len(folds)
         demo_labels = None if self.single_demonstration_ else labels
         demos = self._normalise(X, y, sample_weight, demo_labels, validated=True)
+        if self._flow(demos[0], demos[1], demos[3]):
+            # trajectories of a flow get no tube and no lead-in: every prior
+            # setting would give the same training samples
+            candidates = [c for c in candidates
+                          if c["tube_width"] == 0 and c["lead_in"] == 0] or candidates
         data = (X, y, sample_weight, labels, demo_labels, folds, scorer)
         refits = {}  # candidate (its parameters) -> its fit on all the data
         self.prior_scores_ = []

@@ -286,12 +286,28 @@ def _saturated_spiral(n_trajectories, seed):
     return X, field(X), np.repeat(np.arange(n_trajectories), len(t)), field
 
 
+def test_trajectories_of_a_flow_are_searched_without_the_priors():
+    X, y, groups, field = _saturated_spiral(4, seed=1)
+    grid = dict(alphas=[3], betas=[1], smoothings=[1e-5])
+    model = PolynomialDSRegressorCV(**grid).fit(X, y, groups=groups)
+    assert model.flow_data_ and model.certificate_.verified
+    assert (model.tube_width_, model.lead_in_) == (0.0, 0.0)
+    assert {(p["tube_width"], p["lead_in"]) for p in model.cv_results_["params"]} == {(0.0, 0.0)}
+    # the refit is the default estimator's on these data
+    single = PolynomialDSRegressor(alpha=3, beta=1, smoothing=1e-5).fit(X, y, groups=groups)
+    assert_allclose(model.predict(X[::10]), single.predict(X[::10]),
+                    rtol=0, atol=1e-6 * np.abs(y).max())
+
+
 def test_prior_settings_are_chosen_by_held_out_rollouts(sine):
     # trajectories of a known field from scattered starts: the tube and the
     # lead-in only bias the field, and the held-out rollouts say so
     X, y, groups, field = _saturated_spiral(4, seed=1)
-    grid = dict(alphas=[3], betas=[1], smoothings=[1e-5])
+    # read as recordings, so that the priors apply and the rollouts must decide
+    # (with data_kind="auto" these trajectories are read as a flow: no priors)
+    grid = dict(alphas=[3], betas=[1], smoothings=[1e-5], data_kind="recordings")
     model = PolynomialDSRegressorCV(**grid).fit(X, y, groups=groups)
+    assert not model.flow_data_
     settings = model.prior_scores_
     assert len(settings) == 4  # tube widths (0, 0.05) x lead-ins (0, "auto")
     errors = [row["rollout_error"] for row in settings]

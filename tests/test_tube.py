@@ -5,11 +5,15 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 from scipy.spatial.distance import cdist
 
+from plyds_sklearn import PolynomialDSRegressor
 from plyds_sklearn._core._tube import (
     corrective_samples,
+    flow_trajectories,
     lead_in_samples,
     perpendicular_directions,
+    prior_samples,
     start_transient_mask,
+    starts_from_rest,
 )
 
 
@@ -165,3 +169,89 @@ def test_corrective_samples_yield_where_another_route_passes():
                                 for p in every[0]])
             near = cdist(every[0], X).min(axis=1) <= 0.025 * extent * (1 + 1e-9)
             assert np.all(near[dropped]) and dropped.sum() > 0
+
+
+def _cubic_flow(z):
+    # globally stable: V = |z|^2 decreases at rate at least 2 |z|^2
+    A = np.array([[-1.0, 1.5], [-1.5, -1.0]])
+    return z @ A.T - np.sum(z**2, axis=1, keepdims=True) * z
+
+
+def _flow_trajectories(n=5, n_samples=300, duration=5.0, seed=0):
+    # trajectories of the flow from scattered starts, sampled while in motion
+    from scipy.integrate import solve_ivp
+
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, duration, n_samples)
+    X, V, groups = [], [], []
+    for k in range(n):
+        start = rng.uniform(-1.0, 1.0, size=2)
+        start *= 0.9 / np.abs(start).max()  # on the edge of the box
+        path = solve_ivp(lambda _, z: _cubic_flow(z[None])[0], (0.0, duration), start,
+                         t_eval=t, rtol=1e-10, atol=1e-12).y.T
+        X.append(50.0 * path)
+        V.append(50.0 * _cubic_flow(path))
+        groups.append(np.full(n_samples, k))
+    return np.vstack(X), np.vstack(V), np.concatenate(groups)
+
+
+def test_starts_from_rest_tells_recordings_from_trajectories_cut_from_a_flow():
+    X, V, _ = _two_demos()
+    demos = [np.arange(200), np.arange(200, 400)]
+    assert starts_from_rest(V, demos).tolist() == [True, True]
+    assert not flow_trajectories(X, V, demos)
+    Xf, Vf, groups = _flow_trajectories(n=3)
+    flow_demos = [np.flatnonzero(groups == g) for g in range(3)]
+    assert not np.any(starts_from_rest(Vf, flow_demos))
+    assert flow_trajectories(Xf, Vf, flow_demos)
+    assert not flow_trajectories(Xf, Vf, flow_demos[:1])  # one trajectory: no evidence
+    assert np.all(starts_from_rest(Vf, flow_demos, fraction=0.0))  # the rule switched off
+    # one in motion of three is not most of them
+    assert not flow_trajectories(np.vstack([X, Xf[:300]]), np.vstack([V, Vf[:300]]),
+                                 demos + [flow_demos[0] + 400])
+    # trajectories in motion that start close together are a bundle, not scattered
+    # (recordings that began late): the same start, shifted by 1% of its distance
+    bundle = np.vstack([Xf[:300], Xf[:300] + 0.01 * Xf[0]])
+    assert not flow_trajectories(bundle, np.vstack([Vf[:300]] * 2),
+                                 [np.arange(300), np.arange(300, 600)])
+
+
+def test_trajectories_of_a_flow_get_no_tube_and_no_lead_in():
+    Xf, Vf, groups = _flow_trajectories(n=3)
+    demos = [np.flatnonzero(groups == g) for g in range(3)]
+    w = np.full(len(Xf), 1.0 / len(Xf))
+    Xp, Vp, wp = prior_samples(Xf, Vf, w, demos, trim_start=0.05, lead_in=0.1,
+                               tube_width=0.05, tube_gain=6.0)
+    assert_array_equal(Xp, Xf)
+    assert_array_equal(Vp, Vf)
+    X, V, _ = _two_demos()  # recordings from rest do get both
+    assert len(prior_samples(X, V, np.full(400, 1 / 400), [np.arange(200), np.arange(200, 400)],
+                             trim_start=0.0, lead_in=0.1, tube_width=0.05,
+                             tube_gain=6.0)[0]) > 2 * 400
+
+
+def test_default_fit_of_a_flow_from_scattered_starts_recovers_the_field():
+    X, V, groups = _flow_trajectories()
+    model = PolynomialDSRegressor().fit(X, V, groups=groups)
+    assert model.flow_data_ and model.certificate_.verified
+    free = PolynomialDSRegressor(tube_width=0.0, lead_in=0.0).fit(X, V, groups=groups)
+    assert_allclose(model.predict(X), free.predict(X), rtol=0, atol=1e-9 * np.abs(V).max())
+    # the field between and beyond the trajectories, on the data's box
+    points = np.random.default_rng(1).uniform(X.min(axis=0), X.max(axis=0), size=(4000, 2))
+    truth = 50.0 * _cubic_flow(points / 50.0)
+
+    def field_error(fitted):
+        error = fitted.predict(points) - truth
+        return np.sqrt(np.mean(np.sum(error**2, axis=1)) / np.mean(np.sum(truth**2, axis=1)))
+
+    # the priors of recordings, forced onto the same trajectories, bend the field
+    forced = PolynomialDSRegressor(data_kind="recordings").fit(X, V, groups=groups)
+    assert not forced.flow_data_
+    assert field_error(model) < 0.5 * field_error(forced)
+    X2, V2, _ = _two_demos()
+    recorded = PolynomialDSRegressor().fit(X2, V2, groups=np.repeat([0, 1], 200))
+    assert not recorded.flow_data_
+    as_flow = PolynomialDSRegressor(data_kind="flow").fit(X2, V2, groups=np.repeat([0, 1], 200))
+    assert as_flow.flow_data_
+    assert_allclose(as_flow.predict(X2), PolynomialDSRegressor(tube_width=0.0, lead_in=0.0).fit(
+        X2, V2, groups=np.repeat([0, 1], 200)).predict(X2), rtol=0, atol=1e-9 * np.abs(V2).max())

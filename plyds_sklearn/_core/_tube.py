@@ -26,14 +26,20 @@ demonstrations' acceleration there makes the field slow wherever they begin,
 and a rollout from a start among theirs crawls before it moves, falling
 behind the demonstration in time. :func:`start_transient_mask` finds that
 acceleration phase so that it can be left out of the fit.
+
+All three are priors for *recordings*: demonstrations of a skill that start
+from rest and follow routes. Trajectories of a running flow, sampled from
+scattered starts while already in motion (:func:`flow_trajectories`), are
+data about the field between and behind them, and get no tube and no lead-in.
 """
 
 import numpy as np
 from scipy.spatial import cKDTree
+from scipy.spatial.distance import pdist
 
-__all__ = ["corrective_samples", "default_lead_in", "lead_in_samples",
+__all__ = ["corrective_samples", "default_lead_in", "flow_trajectories", "lead_in_samples",
            "perpendicular_directions", "prior_samples", "start_transient_mask",
-           "training_samples"]
+           "starts_from_rest", "training_samples"]
 
 # lead_in="auto": the length of the reflected stretch up to 2-D and beyond
 # (measured: benchmarks/results/tuning/tune_lead_in.md, tune_trim_start.md)
@@ -196,6 +202,27 @@ def _contradicted(points, source, X, directions, labels, radius):
     return np.any(other & (turn < _MAX_TURN_COS), axis=1)
 
 
+# lead-in samples mirror the first stretch across the hyperplane normal to the
+# start's tangent ("mirror") or through the start point ("point"); the tangent is
+# the chord to the first sample this fraction of the extent along the path
+_LEAD_IN_REFLECTION = "point"
+_TANGENT_CHORD = 0.01
+
+
+def _start_mirror(offsets, travelled, chord):
+    """The reflection across the hyperplane through a demonstration's start
+    normal to its initial tangent (``offsets``: its positions minus the start,
+    ``travelled``: the path length to each)."""
+    ahead = np.flatnonzero(travelled >= chord)
+    tip = offsets[ahead[0]] if ahead.size else offsets[-1]
+    norm = np.linalg.norm(tip)
+    n_dims = offsets.shape[1]
+    if norm == 0:
+        return -np.eye(n_dims)  # no direction: the point reflection
+    u = tip / norm
+    return np.eye(n_dims) - 2.0 * np.outer(u, u)
+
+
 def lead_in_samples(X, velocities, weights, *, length, demos, weight=0.25, clearance=0.0):
     """The first stretch of each demonstration, reflected through its start.
 
@@ -248,7 +275,7 @@ def lead_in_samples(X, velocities, weights, *, length, demos, weight=0.25, clear
     velocities = np.asarray(velocities, dtype=float)
     weights = np.asarray(weights, dtype=float)
     n_dims = X.shape[1]
-    if length <= 0 or len(X) < 2:
+    if length <= 0 or len(X) < 2 or not len(demos):
         empty = np.zeros((0, n_dims))
         return empty, empty.copy(), np.zeros(0)
     extent = float(np.max(X.max(axis=0) - X.min(axis=0)))
@@ -260,14 +287,20 @@ def lead_in_samples(X, velocities, weights, *, length, demos, weight=0.25, clear
         steps = np.linalg.norm(np.diff(X[demo], axis=0), axis=1)
         travelled = np.concatenate([[0.0], np.cumsum(steps)])
         near = demo[(travelled > 0) & (travelled <= reach)]  # the start is its own mirror
-        mirrored = 2.0 * X[demo[0]] - X[near]
+        start = X[demo[0]]
+        if _LEAD_IN_REFLECTION == "point" or not len(near):
+            mirrored, lead_velocities = 2.0 * start - X[near], velocities[near]
+        else:
+            reflect = _start_mirror(X[demo] - start, travelled, _TANGENT_CHORD * extent)
+            mirrored = start + (X[near] - start) @ reflect
+            lead_velocities = -velocities[near] @ reflect
         if tree is not None and len(near):
             # free where every sample within the radius is the demonstration's own
             n_all = tree.query_ball_point(mirrored, radius, return_length=True)
             n_own = cKDTree(X[demo]).query_ball_point(mirrored, radius, return_length=True)
             free = n_all == n_own
-            near, mirrored = near[free], mirrored[free]
-        out.append((mirrored, velocities[near], weight * weights[near]))
+            near, mirrored, lead_velocities = near[free], mirrored[free], lead_velocities[free]
+        out.append((mirrored, lead_velocities, weight * weights[near]))
     return tuple(np.concatenate(parts) for parts in zip(*out))
 
 
@@ -316,8 +349,114 @@ def start_transient_mask(velocities, *, fraction, demos, axis_extent=None):
     return keep
 
 
+# a demonstration whose first speed is at least this fraction of its peak starts
+# in motion (0: every demonstration is taken to start from rest)
+_IN_MOTION_FRACTION = 0.5
+
+
+def starts_from_rest(velocities, demos, *, axis_extent=None, fraction=None):
+    """Which demonstrations start from rest, and which in motion.
+
+    A recorded demonstration starts from rest: the arm or the pen is still
+    before the demonstrator moves it. A trajectory whose first speed is
+    already ``fraction`` of its peak speed or more starts in motion: it was
+    cut out of a running flow (a simulated system from scattered starts, a
+    segment of a longer recording), and its first velocity says where the
+    field goes at its start.
+
+    Parameters
+    ----------
+    velocities : ndarray of shape (n_samples, n_dims)
+    demos : list of ndarray of int
+        Each demonstration's rows in time order.
+    axis_extent : ndarray of shape (n_dims,), default=None
+        Speeds are measured on the velocities divided by it (as in
+        :func:`start_transient_mask`).
+    fraction : float, default=None
+        The threshold; ``None`` is ``0.5``, ``0`` takes every demonstration
+        to start from rest.
+
+    Returns
+    -------
+    at_rest : ndarray of bool of shape (n_demos,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> V = np.array([[0.0], [-1.0], [-2.0], [-2.0], [-1.5], [0.0]])
+    >>> starts_from_rest(V, [np.arange(3), np.arange(3, 6)]).tolist()
+    [True, False]
+    """
+    fraction = _IN_MOTION_FRACTION if fraction is None else fraction
+    if fraction <= 0:
+        return np.ones(len(demos), dtype=bool)
+    velocities = np.asarray(velocities, dtype=float)
+    if axis_extent is not None:
+        velocities = velocities / np.asarray(axis_extent, dtype=float)
+    speeds = np.linalg.norm(velocities, axis=1)
+    return np.array([len(demo) == 0 or speeds[demo[0]] < fraction * speeds[demo].max()
+                     for demo in demos], dtype=bool)
+
+
+# ... and their starts are scattered when the median distance between two starts
+# is at least this fraction of the median distance from a start to the target
+_SCATTERED_STARTS = 0.5
+
+
+def flow_trajectories(X, velocities, demos, *, axis_extent=None, fraction=None):
+    """Whether the demonstrations are trajectories of a running flow from scattered starts.
+
+    True when there are at least two, more than half of them start in motion
+    (:func:`starts_from_rest`), and their starts are scattered: the median
+    distance between two starts is at least half the median distance from a
+    start to the target. Such data are samples of a field from starts all
+    over the region rather than recordings of a skill along a route: the
+    priors made for recordings (the tube, which pulls toward each route, and
+    the lead-in, which continues a start from rest backward) only bend the
+    field there, and are not used. Measured on the scattered-starts tuning
+    set (``benchmarks/results/tuning/tune_in_motion.md``): the field's error
+    on the data's box 0.322 -> 0.049. The starts' spread keeps recordings
+    that began late apart: the starts of a LASA motion's demonstrations
+    spread 0.21 of their distance to the target at most, those of the
+    simulated arm's 0.18; of scattered trajectories 1.4-1.8.
+
+    Parameters
+    ----------
+    X : ndarray of shape (n_samples, n_dims)
+        Positions, the target at the origin, in coordinates where distances
+        are the user's (isotropic).
+    velocities : ndarray of shape (n_samples, n_dims)
+    demos : list of ndarray of int
+    axis_extent : ndarray of shape (n_dims,), default=None
+    fraction : float, default=None
+        As in :func:`starts_from_rest`.
+
+    Returns
+    -------
+    flow : bool
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.array([[2.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 2.0], [0.0, 1.0], [0.0, 0.0]])
+    >>> V = np.array([[-2.0, 0], [-1.0, 0], [0, 0], [0, -2.0], [0, -1.5], [0, 0]])
+    >>> flow_trajectories(X, V, [np.arange(3), np.arange(3, 6)])
+    True
+    >>> flow_trajectories(X, V, [np.arange(3)])  # one trajectory: no evidence
+    False
+    """
+    if len(demos) < 2:
+        return False
+    at_rest = starts_from_rest(velocities, demos, axis_extent=axis_extent, fraction=fraction)
+    if np.sum(~at_rest) <= 0.5 * len(demos):
+        return False
+    starts = np.asarray(X, dtype=float)[[demo[0] for demo in demos if len(demo)]]
+    reach = np.median(np.linalg.norm(starts, axis=1))
+    return bool(reach > 0 and np.median(pdist(starts)) >= _SCATTERED_STARTS * reach)
+
+
 def prior_samples(X, velocities, weights, demos, *, trim_start, lead_in, tube_width,
-                  tube_gain, axis_extent=None, yield_to_data=True):
+                  tube_gain, axis_extent=None, yield_to_data=True, flow=None):
     """The training samples of the certified fit: the demonstrations with their priors.
 
     Each demonstration's start transient is cut (:func:`start_transient_mask`;
@@ -325,6 +464,8 @@ def prior_samples(X, velocities, weights, demos, *, trim_start, lead_in, tube_wi
     is reflected behind its start (:func:`lead_in_samples`, left out where
     another demonstration passes within ``tube_width``), and every sample,
     lead-in ones included, gets its corrective copies (:func:`corrective_samples`).
+    Trajectories of a running flow (:func:`flow_trajectories`) get neither
+    lead-in nor copies: there the data speak beside and behind each start.
 
     Parameters
     ----------
@@ -345,6 +486,10 @@ def prior_samples(X, velocities, weights, demos, *, trim_start, lead_in, tube_wi
     yield_to_data : bool, default=True
         Leave out the corrective samples that another demonstration's real
         samples contradict (``labels`` of :func:`corrective_samples`).
+    flow : bool, default=None
+        Whether the demonstrations are trajectories of a running flow (no
+        tube, no lead-in); ``None`` reads it from the data
+        (:func:`flow_trajectories`).
 
     Returns
     -------
@@ -362,6 +507,10 @@ def prior_samples(X, velocities, weights, demos, *, trim_start, lead_in, tube_wi
     >>> len(Xp), round(float(wp[:11].sum()), 12)  # 11 + 2 lead-in, each + 2 copies
     (37, 1.0)
     """
+    if flow is None:
+        flow = flow_trajectories(X, velocities, demos, axis_extent=axis_extent)
+    if flow:
+        lead_in = tube_width = 0.0  # the data speak beside and behind each start
     keep = start_transient_mask(velocities, fraction=trim_start, demos=demos,
                                 axis_extent=axis_extent)
     if not np.all(keep):  # the kept samples keep the data term's total weight
@@ -386,7 +535,7 @@ def prior_samples(X, velocities, weights, demos, *, trim_start, lead_in, tube_wi
 
 
 def training_samples(Z, Zdot, weights, demos, *, axis_ratio, tube_width, tube_gain,
-                     lead_in, trim_start):
+                     lead_in, trim_start, flow=None):
     """The samples a certified fit is given: the demonstrations with their priors.
 
     The data come and go in per-axis coordinates (each axis scaled to its
@@ -408,6 +557,8 @@ def training_samples(Z, Zdot, weights, demos, *, axis_ratio, tube_width, tube_ga
         As the parameters of :class:`~plyds_sklearn.PolynomialDSRegressor`.
     lead_in : float or "auto"
         ``"auto"`` is :func:`default_lead_in` of the dimension.
+    flow : bool, default=None
+        As in :func:`prior_samples`.
 
     Returns
     -------
@@ -419,5 +570,5 @@ def training_samples(Z, Zdot, weights, demos, *, axis_ratio, tube_width, tube_ga
         lead_in = default_lead_in(Z.shape[1])
     X, V, w = prior_samples(Z * axis_ratio, Zdot * axis_ratio, weights, demos,
                             trim_start=trim_start, lead_in=lead_in, tube_width=tube_width,
-                            tube_gain=tube_gain, axis_extent=axis_ratio)
+                            tube_gain=tube_gain, axis_extent=axis_ratio, flow=flow)
     return X / axis_ratio, V / axis_ratio, w
