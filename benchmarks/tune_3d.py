@@ -27,7 +27,7 @@ from plyds_sklearn import LPVDSRegressor, PolynomialDSRegressor, PolynomialDSReg
 from plyds_sklearn.datasets import make_manipulation_demos, manipulation_task_names
 from plyds_sklearn.metrics import paper_mse, reproduction_errors
 
-from .tune_defaults import lead_in_rule, smoothing_rule, with_decay_rate
+from .tune_defaults import smoothing_rule, with_decay_rate
 
 TUNING_SEED = 1  # the benchmark's demonstrations are recorded with seed 0
 CONFIGS = {
@@ -81,8 +81,6 @@ CONFIGS = {
                          {"search": {"scoring": "rollout_mse",
                                      "trim_starts": [0.0, 0.02, 0.05, 0.1],
                                      "smoothings": [1e-6]}}],
-    # tune_defaults' "lead_in_reflection"
-    "lead_in_reflection": [{"lead_in_reflection": r} for r in ("point", "mirror")],
 }
 
 
@@ -108,12 +106,11 @@ def _split(task, split, configs):
             rule = ({} if params is None else
                     {"constant": params.pop("smoothing_constant", None),
                      "power": params.pop("smoothing_power", None)})
-            reflection = None if params is None else params.pop("lead_in_reflection", None)
             model = _estimator(params)
             # the search's folds are whole demonstrations
             groups = ({"groups": data.groups[train]}
                       if isinstance(model, PolynomialDSRegressorCV) else {})
-            with smoothing_rule(**rule), lead_in_rule(reflection):
+            with smoothing_rule(**rule):
                 model.fit(data.data[train], data.target[train], **groups)
             errors = reproduction_errors(model, [d.pos for d in held_out],
                                          dt=[d.dt for d in held_out])

@@ -104,11 +104,6 @@ CONFIGS = {
                                   {"smoothing_power": 2.0, "terminal_per_duration": 0.0}],
     "priors_off": [{}, {"tube_width": 0.0}, {"lead_in": 0.0}, {"trim_start": 0.0},
                    {"tube_width": 0.0, "lead_in": 0.0}],
-    # the lead-in's reflection: through the start point, or across the hyperplane
-    # normal to the start's tangent (which keeps the path's curvature)
-    "lead_in_reflection": [{"lead_in_reflection": r} for r in ("point", "mirror")],
-    "lead_in_reflection_tube_off": [{"lead_in_reflection": r, "tube_width": 0.0}
-                                    for r in ("point", "mirror")],
     # the priors only for demonstrations that start from rest (first speed below
     # this fraction of the peak; 0: every demonstration)
     "in_motion": [{"in_motion": f} for f in (0.0, 0.5)],
@@ -182,13 +177,10 @@ def smoothing_rule(constant=None, power=None):
     return module_constants(_smoothness, _SMOOTHING_PER_DEMO=constant, _SMOOTHING_POWER=power)
 
 
-def lead_in_rule(reflection=None, in_motion=None):
-    """Lead-in samples reflected by ``reflection`` ("point" or "mirror",
-    ``None``: unchanged) instead of the default; demonstrations start in
-    motion from ``in_motion`` of their peak speed (0: never; ``None``:
-    unchanged)."""
-    return module_constants(_tube, _LEAD_IN_REFLECTION=reflection,
-                            _IN_MOTION_FRACTION=in_motion)
+def motion_rule(in_motion=None):
+    """Demonstrations start in motion from ``in_motion`` of their peak speed
+    (0: never, so no data are read as a flow; ``None``: unchanged)."""
+    return module_constants(_tube, _IN_MOTION_FRACTION=in_motion)
 
 
 SCATTERED = ("poly-2d", "tanh-2d", "twist-2d", "poly-3d", "tanh-3d")
@@ -254,8 +246,7 @@ def _fold(motion_name, train, validation, configs):
             params = with_decay_rate(config, X[tr], y[tr], groups[tr])
             with smoothing_rule(params.pop("smoothing_constant", None),
                                 params.pop("smoothing_power", None)), \
-                    lead_in_rule(params.pop("lead_in_reflection", None),
-                                 params.pop("in_motion", None)):
+                    motion_rule(params.pop("in_motion", None)):
                 model = _estimator(params, len(train)).fit(X[tr], y[tr])
             errors = _errors(model, motion, validation, X, y, va)
             rows.append({"config": json.dumps(config), "motion": motion_name,

@@ -202,27 +202,6 @@ def _contradicted(points, source, X, directions, labels, radius):
     return np.any(other & (turn < _MAX_TURN_COS), axis=1)
 
 
-# lead-in samples mirror the first stretch across the hyperplane normal to the
-# start's tangent ("mirror") or through the start point ("point"); the tangent is
-# the chord to the first sample this fraction of the extent along the path
-_LEAD_IN_REFLECTION = "point"
-_TANGENT_CHORD = 0.01
-
-
-def _start_mirror(offsets, travelled, chord):
-    """The reflection across the hyperplane through a demonstration's start
-    normal to its initial tangent (``offsets``: its positions minus the start,
-    ``travelled``: the path length to each)."""
-    ahead = np.flatnonzero(travelled >= chord)
-    tip = offsets[ahead[0]] if ahead.size else offsets[-1]
-    norm = np.linalg.norm(tip)
-    n_dims = offsets.shape[1]
-    if norm == 0:
-        return -np.eye(n_dims)  # no direction: the point reflection
-    u = tip / norm
-    return np.eye(n_dims) - 2.0 * np.outer(u, u)
-
-
 def lead_in_samples(X, velocities, weights, *, length, demos, weight=0.25, clearance=0.0):
     """The first stretch of each demonstration, reflected through its start.
 
@@ -287,20 +266,14 @@ def lead_in_samples(X, velocities, weights, *, length, demos, weight=0.25, clear
         steps = np.linalg.norm(np.diff(X[demo], axis=0), axis=1)
         travelled = np.concatenate([[0.0], np.cumsum(steps)])
         near = demo[(travelled > 0) & (travelled <= reach)]  # the start is its own mirror
-        start = X[demo[0]]
-        if _LEAD_IN_REFLECTION == "point" or not len(near):
-            mirrored, lead_velocities = 2.0 * start - X[near], velocities[near]
-        else:
-            reflect = _start_mirror(X[demo] - start, travelled, _TANGENT_CHORD * extent)
-            mirrored = start + (X[near] - start) @ reflect
-            lead_velocities = -velocities[near] @ reflect
+        mirrored = 2.0 * X[demo[0]] - X[near]
         if tree is not None and len(near):
             # free where every sample within the radius is the demonstration's own
             n_all = tree.query_ball_point(mirrored, radius, return_length=True)
             n_own = cKDTree(X[demo]).query_ball_point(mirrored, radius, return_length=True)
             free = n_all == n_own
-            near, mirrored, lead_velocities = near[free], mirrored[free], lead_velocities[free]
-        out.append((mirrored, lead_velocities, weight * weights[near]))
+            near, mirrored = near[free], mirrored[free]
+        out.append((mirrored, velocities[near], weight * weights[near]))
     return tuple(np.concatenate(parts) for parts in zip(*out))
 
 
