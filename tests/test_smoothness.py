@@ -7,7 +7,8 @@ from numpy.testing import assert_allclose
 from plyds_sklearn import PolynomialDSRegressor
 from plyds_sklearn._core._loss_factor import regression_factor
 from plyds_sklearn._core._polynomial import evaluate_monomials, monomial_exponents
-from plyds_sklearn._core._smoothness import curvature_factor, curvature_gram, smoothing_box
+from plyds_sklearn._core._smoothness import (curvature_factor, curvature_gram, default_smoothing,
+                                             smoothing_box)
 from plyds_sklearn.metrics import paper_mse
 
 
@@ -129,8 +130,8 @@ def test_auto_smoothing_follows_the_ground_covered_not_the_count(lasa):
     once = PolynomialDSRegressor(alpha=3, beta=1).fit(X[distinct], y[distinct],
                                                       groups=groups[distinct])
     thrice = PolynomialDSRegressor(alpha=3, beta=1).fit(X, y, groups=groups)
-    assert once.smoothing_ == pytest.approx(3e-5 / n_covered**2)
-    # a count would have given 3e-5 / 9**2, a ninth of it
+    assert once.smoothing_ == pytest.approx(default_smoothing(n_covered))
+    # a count would have given default_smoothing(9), several times less
     assert thrice.smoothing_ == pytest.approx(once.smoothing_, rel=0.2)
     held_out = motion.demos[5]
     speed = np.sqrt(np.mean(np.sum(held_out.vel**2, axis=1)))
