@@ -193,23 +193,28 @@ def main(argv=None):
               f"  (losses {qdldl.training_loss_:.6g} / {default.training_loss_:.6g})")
 
     # the cross-validated search against one LPV-DS fit, same data
-    train = angle.groups < 5
+    n_train = 3 if args.quick else 5
+    train = angle.groups < n_train
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         lpvds = LPVDSRegressor(random_state=0)
         lpv_time = median_time(lambda: lpvds.fit(X[train], y[train]), repeats)
         print()
+        # --quick: a smoke run, the searches over one degree only
+        grid = dict(alphas=(3,), betas=(1,)) if args.quick else {}
+        if args.quick:
+            print(f"(--quick: every search with {grid})")
         one_prior = dict(tube_widths=(0.05,), lead_ins=("auto",))
-        searches = {"PolynomialDSRegressorCV()": PolynomialDSRegressorCV(),
-                    "one prior setting": PolynomialDSRegressorCV(**one_prior),
+        searches = {"PolynomialDSRegressorCV()": PolynomialDSRegressorCV(**grid),
+                    "one prior setting": PolynomialDSRegressorCV(**one_prior, **grid),
                     "PolynomialDSRegressorCV(fold_fits='certified')":
-                        PolynomialDSRegressorCV(fold_fits="certified")}
+                        PolynomialDSRegressorCV(fold_fits="certified", **grid)}
         cv_times = {}
         for name, search in searches.items():
             cv_times[name] = median_time(lambda: search.fit(X[train], y[train],
                                                             groups=angle.groups[train]),
                                          repeats)
-            print(f"{name} on Angle (5 demos): {cv_times[name]:.2f} s, "
+            print(f"{name} on Angle ({n_train} demos): {cv_times[name]:.2f} s, "
                   f"{len(search.cv_results_['params'])} candidates x {search.n_splits_} "
                   f"folds; one LPV-DS fit {lpv_time:.2f} s: ratio "
                   f"{cv_times[name] / lpv_time:.2f}")
