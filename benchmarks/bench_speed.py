@@ -23,12 +23,16 @@ Prints, in one run on this machine (medians of ``--repeats`` runs):
    same with one prior setting (the grid before the comparison), and with
    ``fold_fits="certified"``, against one ``LPVDSRegressor`` fit on the
    same data, and what the comparison of prior settings costs;
-4. a rollout of 10 000 starts x 1000 steps of a 2-D alpha=3 field.
+4. a rollout of 10 000 starts x 1000 steps of a 2-D alpha=3 field;
+5. one state, as a control loop asks it: ``velocity_function()`` against
+   ``predict`` on one row, microseconds per call (median of ``--repeats``
+   batches of 2000 calls), for the 2-D default, 7-D at alpha=2 and LPV-DS.
 
 Targets (issue "Speed"): ratio <= 3 at the defaults on 7 000 and 70 000
 samples, 7-D alpha=2 certified in <= 5 s, the CV search with one prior setting <=
 1 LPV-DS fit, the comparison of prior settings <= 1.5 more (issue "Defaults
-that read the user's data"), the rollout <= 3 s; the exact proof inside ``fit``
+that read the user's data"), the rollout <= 3 s; ``velocity_function`` at most 10 us per state for the
+2-D default and 30 us for 7-D at alpha=2 (issue "On the robot"); the exact proof inside ``fit``
 at most 0.5 s on the 2-D default and 2 s on 7-D at alpha=2, and at most 10% of a
 default fit (issue "A proof worth the name")::
 
@@ -230,6 +234,26 @@ def main(argv=None):
     rollout = median_time(lambda: model.rollout(starts, dt=angle.dt, n_steps=n_steps), repeats)
     print(f"rollout {n_starts} starts x {n_steps} steps (alpha=3): {rollout:.2f} s "
           f"(target <= 3 s at 10 000 x 1000)")
+
+    # one state at a time, as in a control loop
+    print(f"\none state: velocity_function() vs predict on one row, us per call "
+          f"(median of {repeats} x 2000 calls)")
+    X7, y7 = stable_system(7)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        policies = [("2-D default (LASA Angle)", PolynomialDSRegressor().fit(X, y), X[123],
+                     10.0),
+                    ("7-D, alpha=2", PolynomialDSRegressor(alpha=2, beta=1).fit(X7, y7), X7[45],
+                     30.0),
+                    ("LPV-DS (LASA Angle)", LPVDSRegressor(random_state=0).fit(X, y), X[123],
+                     None)]
+    for name, policy, x, target in policies:
+        step, row = policy.velocity_function(), x[None]
+        fast = median_time(lambda: [step(x) for _ in range(2000)], repeats) / 2000 * 1e6
+        slow = median_time(lambda: [policy.predict(row) for _ in range(2000)], repeats) / 2000 * 1e6
+        goal = f" (target <= {target:g} us)" if target else ""
+        print(f"{name:<26} velocity_function {fast:7.2f} us  predict {slow:7.2f} us  "
+              f"ratio {fast / slow:5.3f}{goal}")
     return rows
 
 

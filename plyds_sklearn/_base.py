@@ -12,7 +12,7 @@ import warnings
 import numpy as np
 
 from ._core._demonstrations import recover_demonstrations
-from ._core._rollout import check_rollout_arguments, rk4_rollout
+from ._core._rollout import check_rollout_arguments, one_state_speed_limit, rk4_rollout
 from ._core._targets import demonstration_warnings, final_positions, resolve_attractor
 from ._version import __version__
 from .exceptions import DemonstrationWarning
@@ -209,3 +209,58 @@ class DynamicalSystemMixin:
         ``x = offset + unit * u``, the model's own normalised coordinates."""
         unit = np.full(self.n_features_in_, self.scale_)
         return self.attractor_, unit, self._normalised_velocity
+
+    def velocity_function(self, *, max_speed=None):
+        """A fast ``x -> xdot`` for one state at a time (a control loop's step).
+
+        The checks run once here; the returned function skips them (no
+        scikit-learn validation, no shape checks) and equals ``predict`` on
+        one state up to rounding. It takes an array of shape ``(n_dims,)``
+        in the training data's units and returns the velocity, of the same
+        shape. It evaluates this fit: a later ``fit`` does not change it.
+
+        Parameters
+        ----------
+        max_speed : float, default=None
+            Speed limit in the training data's units: the velocity ``v`` is
+            returned as ``v * min(1, max_speed / |v|)``. ``None``: no limit.
+            The limit multiplies the field by a positive scalar function of
+            the state, so it keeps every orbit and, for the certified
+            estimators, the Lyapunov decrease: ``dV/dt`` along the limited
+            field is ``min(1, max_speed / |v|)`` times the certified
+            ``dV/dt < 0``; only the time along the orbits changes.
+
+        Returns
+        -------
+        velocity : callable
+            ``velocity(x) -> xdot``, both of shape ``(n_dims,)``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from plyds_sklearn import PolynomialDSRegressor
+        >>> from plyds_sklearn.datasets import load_lasa
+        >>> sine = load_lasa("Sine")
+        >>> model = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target)
+        >>> step = model.velocity_function(max_speed=50.0)
+        >>> x = sine.data[100]
+        >>> bool(np.allclose(step(x), model.predict(x[None])[0]))
+        True
+        >>> bool(np.linalg.norm(step(np.array([-100.0, 40.0]))) <= 50.0)
+        True
+        """
+        check_is_fitted(self)
+        limited = one_state_speed_limit(max_speed)
+        offset, unit, one_state = self._one_state_frame()
+        offset, unit = np.array(offset, dtype=float), np.array(unit, dtype=float)
+
+        def velocity(x):
+            return limited(unit * one_state((np.asarray(x, dtype=float) - offset) / unit))
+
+        return velocity
+
+    def _one_state_frame(self):
+        """``(offset, unit, field)`` as :meth:`_rollout_frame`, with ``field``
+        taking and returning one state of shape ``(n_dims,)``."""
+        offset, unit, field = self._rollout_frame()
+        return offset, unit, lambda u: field(u[None])[0]

@@ -20,7 +20,8 @@ from ._base import DynamicalSystemMixin
 from ._core._demonstrations import canonical_demonstrations
 from ._core._exact import time_to_ball
 from ._core._lyapunov import lyapunov_gradients, lyapunov_values
-from ._core._polynomial import evaluate_monomials, format_polynomial, monomial_exponents
+from ._core._polynomial import (evaluate_monomials, format_polynomial, monomial_exponents,
+                               single_point_monomials)
 from ._core._scales import (DECAY_PER_DURATION, axis_ratios, default_terminal_rate,
                             rate_per_duration)
 from ._core._sos import half_degree_of_field, unverified_certificate
@@ -259,6 +260,15 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         if type(self)._normalised_velocity is not _BasePolynomialDS._normalised_velocity:
             return super()._rollout_frame()
         return self.attractor_, self.axis_scale_, self._field
+
+    def _one_state_frame(self):
+        # the field's monomials for one state from a table of powers, the
+        # indices built once (a control loop's step)
+        if type(self)._normalised_velocity is not _BasePolynomialDS._normalised_velocity:
+            return super()._one_state_frame()
+        monomials = single_point_monomials(self.field_exponents_)
+        coef = np.array(self.coef_, dtype=float)
+        return self.attractor_, self.axis_scale_, lambda u: monomials(u) @ coef
 
     def _axis_coordinates(self, X):
         return self._validate_positions(X) / self._axis_ratio()

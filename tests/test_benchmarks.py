@@ -182,3 +182,5 @@ def test_quick_speed_benchmark_prints_every_figure(lasa_benchmark, capsys):
         assert search in out
     assert re.search(r"by rollouts costs -?\d+\.\d+ LPV-DS fits", out)
     assert "rollout 1000 starts x 100 steps" in out
+    # the control loop's one-state path against predict, per policy
+    assert len(re.findall(r"velocity_function +\d+\.\d+ us  predict +\d+\.\d+ us", out)) == 3

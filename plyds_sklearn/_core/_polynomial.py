@@ -15,6 +15,7 @@ import numpy as np
 __all__ = [
     "monomial_exponents",
     "evaluate_monomials",
+    "single_point_monomials",
     "monomial_jacobian",
     "MonomialIndex",
     "format_polynomial",
@@ -83,6 +84,45 @@ def evaluate_monomials(Z, exponents):
         if plan is not None:
             return _evaluate_by_recurrence(Z, plan)
     return _evaluate_from_powers(_power_table(Z, int(exponents.max())), exponents)
+
+
+def single_point_monomials(exponents):
+    """A fast ``u -> monomials(u)`` for one point at a time (a control loop's step).
+
+    The index tables are built once here; the returned function does no
+    checking and allocates two small arrays per call: a table of the powers
+    ``u_j ** p`` (by ``**`` on floats, exact for ``p <= 1`` and within an
+    ulp or two above) and the products of its entries per monomial.
+
+    Parameters
+    ----------
+    exponents : ndarray of shape (n_monomials, n_dims)
+
+    Returns
+    -------
+    monomials : callable
+        ``monomials(u)`` for ``u`` of shape (n_dims,) returns an ndarray of
+        shape (n_monomials,), as a row of :func:`evaluate_monomials`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> E = monomial_exponents(2, 0, 2)
+    >>> single_point_monomials(E)(np.array([2.0, 3.0])).tolist()
+    [1.0, 2.0, 3.0, 4.0, 6.0, 9.0]
+    """
+    exponents = np.asarray(exponents, dtype=np.intp)
+    n_dims = exponents.shape[1]
+    powers = np.arange(int(exponents.max(initial=0)) + 1, dtype=float)[:, None]
+    # entry (p, j) of the flattened power table is at p * n_dims + j
+    flat = (exponents * n_dims + np.arange(n_dims)).T.copy()
+
+    def monomials(u):
+        # 0.0 ** 0.0 is 1.0, so the table's first row is ones; one take and
+        # one product were measured the fastest of the numpy forms
+        return (u ** powers).ravel().take(flat).prod(axis=0)
+
+    return monomials
 
 
 # below this many points the per-monomial loop of the recurrence costs more

@@ -14,7 +14,7 @@ from ._dtw import relative_dtw
 from ._polynomial import evaluate_monomials
 
 __all__ = ["check_rollout_arguments", "default_max_speed", "held_out_rollout_errors",
-           "speed_limited", "rk4_rollout"]
+           "one_state_speed_limit", "speed_limited", "rk4_rollout"]
 
 # the rollouts that compare fields on held-out demonstrations: each
 # demonstration subsampled to about this many steps over its duration (its
@@ -73,6 +73,33 @@ def speed_limited(velocity, max_speed, unit=None):
     too_fast = speed2 > max_speed**2
     speed = np.sqrt(np.where(too_fast, speed2, 1.0))
     return np.where(too_fast, velocity * (max_speed / speed), velocity)
+
+
+def one_state_speed_limit(max_speed):
+    """``v -> v * min(1, max_speed / |v|)`` for one velocity of shape (n_dims,).
+
+    The control loop's speed limit (``velocity_function``); ``None`` is no
+    limit (the identity). A positive scalar function times a field keeps its
+    orbits, its Lyapunov decrease and barrier constraints ``grad h . v >=
+    -gamma h`` with ``h > 0``: only the timing changes.
+
+    Examples
+    --------
+    >>> limit = one_state_speed_limit(5.0)
+    >>> limit(np.array([6.0, 8.0])).tolist(), limit(np.array([3.0, 0.0])).tolist()
+    ([3.0, 4.0], [3.0, 0.0])
+    """
+    if max_speed is None:
+        return lambda v: v
+    if not max_speed > 0:
+        raise ValueError(f"max_speed must be positive or None; got {max_speed!r}.")
+    limit = float(max_speed)
+
+    def limited(v):
+        speed = float(np.sqrt(v @ v))
+        return v * (limit / speed) if speed > limit else v
+
+    return limited
 
 
 def rk4_rollout(velocity, X0, *, dt, n_steps, max_speed, offset=None, unit=None):

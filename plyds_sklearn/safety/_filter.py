@@ -8,7 +8,7 @@ from sklearn.exceptions import NotFittedError
 from sklearn.utils import check_array
 
 from .._base import unchecked_velocity
-from .._core._rollout import check_rollout_arguments, speed_limited
+from .._core._rollout import check_rollout_arguments, one_state_speed_limit, speed_limited
 from ..utils._sklearn import HasMethods, Interval, StrOptions, _fit_context, check_is_fitted
 from ._obstacles import Obstacle
 from ._qp import BarrierQP, escape_velocity, filter_velocities
@@ -252,23 +252,33 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
         X = check_array(X, dtype=np.float64)
         return self._filtered(X, np.asarray(U_ref, dtype=float), setup)
 
-    def velocity_function(self):
+    def velocity_function(self, *, max_speed=None):
         """A fast ``x -> u`` for one state at a time (a control loop's step).
 
         The checks run once here; the returned function skips them, and
         reuses one OSQP workspace. It takes and returns arrays of shape
         ``(n_dims,)``.
 
+        Parameters
+        ----------
+        max_speed : float, default=None
+            Speed limit on the filtered velocity, ``u * min(1, max_speed /
+            |u|)``; ``None``: no limit. Scaling ``u`` down keeps every
+            barrier's constraint ``grad h . u >= -gamma h`` (``h > 0``
+            outside the obstacles), as it keeps the policy's Lyapunov
+            decrease.
+
         Returns
         -------
         step : callable
         """
+        limited = one_state_speed_limit(max_speed)
         setup = self._setup()
         fast, qp = unchecked_velocity(setup[0]), self._workspace(setup)
 
         def step(x):
             x = np.asarray(x, dtype=float).reshape(1, -1)
-            return self._filtered(x, np.asarray(fast(x), dtype=float), setup, qp)[0]
+            return limited(self._filtered(x, np.asarray(fast(x), dtype=float), setup, qp)[0])
 
         return step
 
