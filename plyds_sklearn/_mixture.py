@@ -27,7 +27,9 @@ __all__ = [
     "gaussian_log_density_gradients",
     "mixture_weights",
     "mixture_linear_velocity",
+    "LinearMixtureFieldMixin",
     "resolve_n_components",
+    "single_point_mixture_velocity",
     "select_n_components",
     "verify_quadratic_certificate",
 ]
@@ -113,6 +115,54 @@ def mixture_linear_velocity(Z, priors, means, chols, A):
     """``f(z) = sum_k h_k(z) A_k z`` at every row of ``Z``."""
     h = mixture_weights(Z, priors, means, chols)
     return np.sum(h.T[:, :, None] * (Z @ np.transpose(A, (0, 2, 1))), axis=0)
+
+
+def single_point_mixture_velocity(priors, means, chols, A):
+    """A fast ``z -> f(z)`` of :func:`mixture_linear_velocity` for one point.
+
+    The inverse Cholesky factors and the components' log normalisers are
+    computed once here; the returned function evaluates the activations and
+    the blend for ``z`` of shape (n_dims,) with a handful of small array
+    operations (a control loop's step).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> priors, means = np.array([0.5, 0.5]), np.array([[1.0, 0.0], [-1.0, 0.0]])
+    >>> chols, A = np.stack([np.eye(2)] * 2), np.stack([-np.eye(2), -2 * np.eye(2)])
+    >>> z = np.array([0.3, -0.2])
+    >>> one = single_point_mixture_velocity(priors, means, chols, A)
+    >>> bool(np.allclose(one(z), mixture_linear_velocity(z[None], priors, means, chols, A)[0]))
+    True
+    """
+    inverse = np.linalg.inv(chols)
+    n_components, n_dims = means.shape
+    log_det = 2.0 * np.sum(np.log(np.diagonal(chols, axis1=1, axis2=2)), axis=1)
+    log_weight = np.log(priors) - 0.5 * (log_det + n_dims * _LOG_2PI)
+    blend = np.asarray(A, dtype=float).reshape(n_components, n_dims * n_dims)
+
+    def velocity(z):
+        Y = np.einsum("kij,kj->ki", inverse, z - means)
+        log_joint = log_weight - 0.5 * np.einsum("ki,ki->k", Y, Y)
+        h = np.exp(log_joint - log_joint.max())
+        return ((h / h.sum()) @ blend).reshape(n_dims, n_dims) @ z
+
+    return velocity
+
+
+class LinearMixtureFieldMixin:
+    """The field of SEDS and LPV-DS, from the fitted ``priors_``, ``means_``,
+    ``covariances_`` and ``A_`` (normalised coordinates, attractor at 0)."""
+
+    def _normalised_velocity(self, Z):
+        chols = np.linalg.cholesky(self.covariances_)
+        return mixture_linear_velocity(Z, self.priors_, self.means_, chols, self.A_)
+
+    def _one_state_frame(self):
+        offset, unit, _ = self._rollout_frame()
+        one = single_point_mixture_velocity(self.priors_, self.means_,
+                                            np.linalg.cholesky(self.covariances_), self.A_)
+        return offset, unit, one
 
 
 @dataclass(frozen=True)

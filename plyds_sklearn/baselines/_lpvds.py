@@ -20,7 +20,7 @@ from .._core._conic import (
 )
 from .._core._lyapunov import lyapunov_data_program
 from .._mixture import (
-    mixture_linear_velocity,
+    LinearMixtureFieldMixin,
     mixture_weights,
     resolve_n_components,
     verify_quadratic_certificate,
@@ -100,7 +100,8 @@ def fit_lpvds(Z, Zdot, weights, activations, lyapunov_matrix, *, eps=1e-2,
     return LPVDSFit(A=A, lyapunov_matrix=lyapunov_matrix, status=solution.status)
 
 
-class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
+class LPVDSRegressor(LinearMixtureFieldMixin, DynamicalSystemMixin, RegressorMixin,
+                     BaseEstimator):
     """LPV-DS: linear systems blended by a position mixture, with a learned quadratic V.
 
     The field is ``f(x) = sum_k h_k(x) A_k (x - x*)``, ``h_k`` the posteriors
@@ -262,7 +263,3 @@ class LPVDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     def _verify_certificate(self, exact=True):
         # P A_k + A_k^T P negative definite for every linear system (verify_certificate)
         return verify_quadratic_certificate(self.lyapunov_matrix_, self.A_, exact=exact)
-
-    def _normalised_velocity(self, Z):
-        chols = np.linalg.cholesky(self.covariances_)
-        return mixture_linear_velocity(Z, self.priors_, self.means_, chols, self.A_)

@@ -12,9 +12,9 @@ from sklearn.mixture import GaussianMixture
 from .._base import DynamicalSystemMixin
 from .._core._scales import rms_speed
 from .._mixture import (
+    LinearMixtureFieldMixin,
     gaussian_log_density,
     gaussian_log_density_gradients,
-    mixture_linear_velocity,
     resolve_n_components,
     verify_quadratic_certificate,
 )
@@ -206,7 +206,8 @@ def fit_seds(Z, Zdot, weights, *, n_components, objective="mse", eps=1e-2,
     )
 
 
-class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
+class SEDSRegressor(LinearMixtureFieldMixin, DynamicalSystemMixin, RegressorMixin,
+                    BaseEstimator):
     """SEDS: a Gaussian mixture of linear systems, stable by construction.
 
     The field is Gaussian mixture regression on ``(x, xdot)``:
@@ -362,7 +363,3 @@ class SEDSRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     def _verify_certificate(self, exact=True):
         # A_k + A_k^T negative definite for every linear system (verify_certificate)
         return verify_quadratic_certificate(np.eye(self.A_.shape[1]), self.A_, exact=exact)
-
-    def _normalised_velocity(self, Z):
-        chols = np.linalg.cholesky(self.covariances_)
-        return mixture_linear_velocity(Z, self.priors_, self.means_, chols, self.A_)
