@@ -7,6 +7,7 @@ from a ``_normalised_velocity(Z)`` hook, and integrates rollouts. An
 estimator then writes only its own mathematics.
 """
 
+import copy
 import warnings
 
 import numpy as np
@@ -210,7 +211,53 @@ class DynamicalSystemMixin:
         unit = np.full(self.n_features_in_, self.scale_)
         return self.attractor_, unit, self._normalised_velocity
 
-    def velocity_function(self, *, max_speed=None):
+    def with_attractor(self, attractor):
+        """The same fitted model, translated so that it converges to ``attractor``.
+
+        Every estimator of the package holds its field in coordinates relative
+        to ``attractor_`` (``z = (x - attractor_) / scale_``), so moving the
+        target moves the whole field with it and changes nothing else: the
+        coefficients, the Lyapunov function and the certificate's Gram
+        matrices are the same numbers, and ``verify_certificate`` proves the
+        moved model exactly as it proved this one. A translation maps the
+        trajectories of one field onto those of the other.
+
+        Parameters
+        ----------
+        attractor : array-like of shape (n_dims,)
+            The new target, in the training data's units.
+
+        Returns
+        -------
+        moved : estimator
+            A copy of this fitted estimator with ``attractor_`` (and the
+            ``attractor`` parameter, so that a refit aims there too) set to
+            ``attractor``; this model is unchanged.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from plyds_sklearn import PolynomialDSRegressor, verify_certificate
+        >>> from plyds_sklearn.datasets import load_lasa
+        >>> sine = load_lasa("Sine")
+        >>> model = PolynomialDSRegressor(alpha=2, beta=1).fit(sine.data, sine.target)
+        >>> moved = model.with_attractor([10.0, -5.0])
+        >>> bool(np.allclose(moved.predict([[10.0, -5.0]]), 0.0))
+        True
+        >>> verify_certificate(moved).verified
+        True
+        """
+        check_is_fitted(self)
+        if attractor is None or isinstance(attractor, str):
+            raise ValueError(f"attractor must be a finite point with {self.n_features_in_} "
+                             f"coordinates; got {attractor!r}.")
+        point = resolve_attractor(attractor, None, self.n_features_in_)
+        moved = copy.deepcopy(self)
+        moved.attractor_ = point
+        moved.attractor = point.copy()
+        return moved
+
+    def velocity_function(self, *, max_speed=None, target=None):
         """A fast ``x -> xdot`` for one state at a time (a control loop's step).
 
         The checks run once here; the returned function skips them (no
@@ -229,6 +276,15 @@ class DynamicalSystemMixin:
             estimators, the Lyapunov decrease: ``dV/dt`` along the limited
             field is ``min(1, max_speed / |v|)`` times the certified
             ``dV/dt < 0``; only the time along the orbits changes.
+        target : callable, default=None
+            A target that moves at run time: ``target()`` is called on every
+            step and returns the current target (shape ``(n_dims,)``, the
+            training data's units), and the field is the fitted one
+            translated there (:meth:`with_attractor`), ``f(x - target() +
+            attractor_)``. Each translated field is certified; while the
+            target moves, the state follows it with the field's own
+            dynamics (convergence is proved once it stops). ``None``: the
+            fitted ``attractor_``.
 
         Returns
         -------
@@ -251,11 +307,21 @@ class DynamicalSystemMixin:
         """
         check_is_fitted(self)
         limited = one_state_speed_limit(max_speed)
+        if target is not None and not callable(target):
+            raise TypeError(f"target must be a callable returning the current target "
+                            f"or None; got {type(target).__name__}.")
         offset, unit, one_state = self._one_state_frame()
         offset, unit = np.array(offset, dtype=float), np.array(unit, dtype=float)
+        if target is None:
+            def velocity(x):
+                return limited(unit * one_state((np.asarray(x, dtype=float) - offset) / unit))
+        else:
+            # offset - attractor_: where the frame sits relative to the target
+            shift = offset - self.attractor_
 
-        def velocity(x):
-            return limited(unit * one_state((np.asarray(x, dtype=float) - offset) / unit))
+            def velocity(x):
+                origin = np.asarray(target(), dtype=float) + shift
+                return limited(unit * one_state((np.asarray(x, dtype=float) - origin) / unit))
 
         return velocity
 

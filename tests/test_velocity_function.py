@@ -106,7 +106,9 @@ def test_the_function_evaluates_the_fit_it_was_made_from(sine):
     model = PolynomialDSRegressor(alpha=2, beta=1).fit(X, y)
     step = model.velocity_function()
     before = step(X[5]).copy()
-    model.fit(X[: len(X) // 2], y[: len(X) // 2])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # half the rows stop short of the target
+        model.fit(X[: len(X) // 2], y[: len(X) // 2])
     assert_allclose(step(X[5]), before, rtol=0, atol=0)
 
 
@@ -128,3 +130,51 @@ def test_safety_filter_velocity_function_takes_a_speed_limit(fitted, sine):
 def test_a_bad_speed_limit_is_rejected(fitted, bad):
     with pytest.raises(ValueError, match="max_speed must be positive"):
         fitted["PLYDS"].velocity_function(max_speed=bad)
+
+
+@pytest.mark.parametrize("name", ["PLYDS", "PLYDS-CV", "LPV-DS", "SEDS"])
+def test_with_attractor_translates_the_field_and_keeps_the_proof_exactly(fitted, sine, name):
+    from plyds_sklearn import verify_certificate
+
+    model = fitted[name]
+    shift = np.array([12.5, -7.25])
+    moved = model.with_attractor(model.attractor_ + shift)
+    X = _states(sine[0], n=500)
+    # the same field, carried along: f_moved(x + shift) = f(x)
+    assert_allclose(moved.predict(X + shift), model.predict(X), rtol=0,
+                    atol=1e-12 * np.abs(model.predict(X)).max())
+    assert_allclose(moved.predict(moved.attractor_[None]), 0.0, atol=1e-12)
+    proof = verify_certificate(moved)
+    assert proof.verified and proof.proof == "exact"
+    assert_allclose(model.attractor_ + shift, moved.attractor_)
+    assert np.array_equal(moved.attractor, moved.attractor_)  # a refit aims there too
+    assert not np.allclose(model.attractor_, moved.attractor_)  # the original is kept
+
+
+def test_with_attractor_rejects_what_is_not_a_point(fitted):
+    for bad in (None, "auto", [1.0, 2.0, 3.0], [np.nan, 0.0]):
+        with pytest.raises(ValueError, match="attractor must be a finite point"):
+            fitted["PLYDS"].with_attractor(bad)
+
+
+def test_a_moving_target_is_followed_and_reached_once_it_stops(fitted, sine):
+    model = fitted["PLYDS"]
+    X, _ = sine
+    extent = np.ptp(X, axis=0).max()
+    where = {"target": model.attractor_.copy()}
+    step = model.velocity_function(target=lambda: where["target"])
+    moved = model.with_attractor(model.attractor_ + [5.0, 3.0])
+    x = X[len(X) // 2]
+    assert_allclose(step(x), model.predict(x[None])[0], rtol=1e-12, atol=1e-12)
+    where["target"] = moved.attractor_
+    assert_allclose(step(x), moved.predict(x[None])[0], rtol=1e-12,
+                    atol=1e-12 * np.abs(moved.predict(x[None])).max())
+    # Euler steps of 10 ms while the target slides 10 mm, then stays
+    x, dt = X[0].copy(), 0.01
+    goal = model.attractor_ + np.array([10.0, 0.0])
+    for k in range(3000):
+        where["target"] = model.attractor_ + min(k / 1000, 1.0) * (goal - model.attractor_)
+        x = x + dt * step(x)
+    assert np.linalg.norm(x - goal) < 0.01 * extent
+    with pytest.raises(TypeError, match="target must be a callable"):
+        model.velocity_function(target=goal)
