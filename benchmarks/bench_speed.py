@@ -26,13 +26,17 @@ Prints, in one run on this machine (medians of ``--repeats`` runs):
 4. a rollout of 10 000 starts x 1000 steps of a 2-D alpha=3 field;
 5. one state, as a control loop asks it: ``velocity_function()`` against
    ``predict`` on one row, microseconds per call (median of ``--repeats``
-   batches of 2000 calls), for the 2-D default, 7-D at alpha=2 and LPV-DS.
+   batches of 2000 calls), for the 2-D default, 7-D at alpha=2 and LPV-DS;
+6. the C export (:func:`plyds_sklearn.export.to_c`, built with ``cc -O2``):
+   nanoseconds per state over a batch of 100 000 states in one call, against
+   ``velocity_function`` (skipped without a C compiler).
 
 Targets (issue "Speed"): ratio <= 3 at the defaults on 7 000 and 70 000
 samples, 7-D alpha=2 certified in <= 5 s, the CV search with one prior setting <=
 1 LPV-DS fit, the comparison of prior settings <= 1.5 more (issue "Defaults
 that read the user's data"), the rollout <= 3 s; ``velocity_function`` at most 10 us per state for the
-2-D default and 30 us for 7-D at alpha=2 (issue "On the robot"); the exact proof inside ``fit``
+2-D default and 30 us for 7-D at alpha=2, the C export at most 1 us (issue
+"On the robot"); the exact proof inside ``fit``
 at most 0.5 s on the 2-D default and 2 s on 7-D at alpha=2, and at most 10% of a
 default fit (issue "A proof worth the name")::
 
@@ -42,6 +46,7 @@ default fit (issue "A proof worth the name")::
 import argparse
 import cProfile
 import pstats
+import tempfile
 import warnings
 from time import perf_counter
 
@@ -55,6 +60,8 @@ from plyds_sklearn._core._conic import default_direct_solve_method
 from plyds_sklearn._core._rollout import rk4_rollout
 from plyds_sklearn._core._sos import default_degrees, field_degree
 from plyds_sklearn.datasets import load_lasa
+from plyds_sklearn.export import to_c
+from plyds_sklearn.export._build import compiled_header, find_compiler
 
 try:
     from ._provenance import header, provenance
@@ -254,7 +261,28 @@ def main(argv=None):
         goal = f" (target <= {target:g} us)" if target else ""
         print(f"{name:<26} velocity_function {fast:7.2f} us  predict {slow:7.2f} us  "
               f"ratio {fast / slow:5.3f}{goal}")
+    print_c_export_speed(policies, repeats)
     return rows
+
+
+def print_c_export_speed(policies, repeats, n_states=100_000):
+    """Nanoseconds per state of each policy's compiled C export (section 6)."""
+    print(f"\nC export (cc -O2), ns per state over {n_states} states in one call "
+          f"(median of {repeats})")
+    if find_compiler() is None:
+        print("no C compiler (cc): skipped")
+        return
+    with tempfile.TemporaryDirectory() as directory:
+        for k, (name, policy, x, _) in enumerate(policies):
+            velocity, _, _ = compiled_header(to_c(policy, prefix=f"p{k}"), f"p{k}",
+                                             policy.n_features_in_, directory)
+            states = x + np.random.default_rng(k).normal(scale=1.0, size=(n_states, x.size))
+            c_time = median_time(lambda: velocity(states), repeats) / n_states * 1e9
+            step = policy.velocity_function()
+            python = median_time(lambda: [step(s) for s in states[:2000]], repeats) / 2000 * 1e9
+            goal = " (target <= 1000 ns)" if k == 0 else ""
+            print(f"{name:<26} C {c_time:8.1f} ns  velocity_function {python:9.1f} ns  "
+                  f"speed-up {python / c_time:6.1f}{goal}")
 
 
 if __name__ == "__main__":

@@ -184,3 +184,6 @@ def test_quick_speed_benchmark_prints_every_figure(lasa_benchmark, capsys):
     assert "rollout 1000 starts x 100 steps" in out
     # the control loop's one-state path against predict, per policy
     assert len(re.findall(r"velocity_function +\d+\.\d+ us  predict +\d+\.\d+ us", out)) == 3
+    # the compiled C export, or why not
+    assert (len(re.findall(r" C +\d+\.\d+ ns  velocity_function", out)) == 3
+            or "no C compiler (cc): skipped" in out)
