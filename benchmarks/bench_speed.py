@@ -29,14 +29,18 @@ Prints, in one run on this machine (medians of ``--repeats`` runs):
    batches of 2000 calls), for the 2-D default, 7-D at alpha=2 and LPV-DS;
 6. the C export (:func:`plyds_sklearn.export.to_c`, built with ``cc -O2``):
    nanoseconds per state over a batch of 100 000 states in one call, against
-   ``velocity_function`` (skipped without a C compiler).
+   ``velocity_function`` (skipped without a C compiler);
+7. a warm refit (``warm_start=True``) after one more demonstration (LASA
+   demonstrations 0-3, then 0-4) against a cold fit on 0-4: time, conic
+   solves and the held-out velocity MSE on 5-6.
 
 Targets (issue "Speed"): ratio <= 3 at the defaults on 7 000 and 70 000
 samples, 7-D alpha=2 certified in <= 5 s, the CV search with one prior setting <=
 1 LPV-DS fit, the comparison of prior settings <= 1.5 more (issue "Defaults
 that read the user's data"), the rollout <= 3 s; ``velocity_function`` at most 10 us per state for the
-2-D default and 30 us for 7-D at alpha=2, the C export at most 1 us (issue
-"On the robot"); the exact proof inside ``fit``
+2-D default and 30 us for 7-D at alpha=2, the C export at most 1 us, a warm
+refit within 1% of the cold fit's accuracy (issue "On the robot"); the exact
+proof inside ``fit``
 at most 0.5 s on the 2-D default and 2 s on 7-D at alpha=2, and at most 10% of a
 default fit (issue "A proof worth the name")::
 
@@ -60,6 +64,7 @@ from plyds_sklearn._core._conic import default_direct_solve_method
 from plyds_sklearn._core._rollout import rk4_rollout
 from plyds_sklearn._core._sos import default_degrees, field_degree
 from plyds_sklearn.datasets import load_lasa
+from plyds_sklearn.metrics import paper_mse
 from plyds_sklearn.export import to_c
 from plyds_sklearn.export._build import compiled_header, find_compiler
 
@@ -262,7 +267,40 @@ def main(argv=None):
         print(f"{name:<26} velocity_function {fast:7.2f} us  predict {slow:7.2f} us  "
               f"ratio {fast / slow:5.3f}{goal}")
     print_c_export_speed(policies, repeats)
+    print_warm_refits(["Sine"] if args.quick else ["Sine", "CShape", "Angle", "NShape"],
+                      repeats)
     return rows
+
+
+def print_warm_refits(motions, repeats):
+    """A warm refit after one more demonstration against a cold fit (section 7)."""
+    print(f"\nwarm refit after one more demonstration (0-3, then 0-4) vs a cold fit on "
+          f"0-4, median of {repeats}; held-out MSE on 5-6")
+    for name in motions:
+        motion = load_lasa(name)
+        X, y, g = motion.data, motion.target, motion.groups
+        first, more, test = g < 4, g < 5, g >= 5
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            warm = PolynomialDSRegressor(warm_start=True)
+            cold = PolynomialDSRegressor()
+
+            def refit():
+                warm.set_params(warm_start=False).fit(X[first], y[first], groups=g[first])
+                warm.set_params(warm_start=True)
+                start = perf_counter()
+                warm.fit(X[more], y[more], groups=g[more])
+                return perf_counter() - start
+
+            warm_time = float(np.median([refit() for _ in range(repeats)]))
+            cold_time = median_time(lambda: cold.fit(X[more], y[more], groups=g[more]),
+                                    repeats)
+        warm_mse = paper_mse(y[test], warm.predict(X[test]))
+        cold_mse = paper_mse(y[test], cold.predict(X[test]))
+        print(f"{name:<8} warm {warm_time:6.2f} s ({len(warm.fit_history_)} solves)  cold "
+              f"{cold_time:6.2f} s ({len(cold.fit_history_)} solves)  speed-up "
+              f"{cold_time / warm_time:4.2f}  held-out MSE {warm_mse:.4g} vs {cold_mse:.4g} "
+              f"({100 * (warm_mse / cold_mse - 1):+.2f}%)")
 
 
 def print_c_export_speed(policies, repeats, n_states=100_000):

@@ -1,8 +1,11 @@
 """PolynomialDSRegressor: a polynomial velocity field with a Lyapunov proof."""
 
-from ._core._certified_fit import fit_certified_field
+import numpy as np
+
+from ._core._certified_fit import SearchCache, fit_certified_field
 from ._core._conic import check_solver
 from ._core._demonstrations import covered_demonstrations
+from ._core._lyapunov import rescaled_lyapunov_gram
 from ._core._smoothness import default_smoothing
 from ._core._sos import default_degrees
 from ._polynomial_base import PolynomialLyapunov, _BasePolynomialDS
@@ -158,6 +161,17 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         between two starts at least half the median distance to the target;
         :func:`~plyds_sklearn._core._tube.flow_trajectories`).
         ``flow_data_`` says which was used.
+    warm_start : bool, default=False
+        scikit-learn's convention: when set, a refit (for example after one
+        more demonstration) starts from the previous fit's Lyapunov function,
+        carried into the new per-axis coordinates
+        (:func:`~plyds_sklearn._core._lyapunov.rescaled_lyapunov_gram`), as
+        its only start: the data V-steps and the other start's f-step are
+        skipped, then the alternation refines as usual, and the result is
+        proved as any fit. A cold fit is made instead where the dimension,
+        the degrees, the attractor or ``lyapunov="quadratic"`` leave nothing
+        to reuse. ``lyapunov_.path`` starts with ``"warm start"`` when it was
+        used.
 
     Attributes
     ----------
@@ -302,6 +316,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         "alpha": _BasePolynomialDS._grid_constraints["alpha"] + [StrOptions({"auto"})],
         "beta": _BasePolynomialDS._grid_constraints["beta"] + [StrOptions({"auto"})],
         "smoothing": _BasePolynomialDS._grid_constraints["smoothing"] + [StrOptions({"auto"})],
+        "warm_start": ["boolean"],
     }
 
     def __init__(
@@ -327,6 +342,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         decay_rate=0.0,
         terminal_rate="auto",
         data_kind="auto",
+        warm_start=False,
     ):
         self.alpha = alpha
         self.beta = beta
@@ -348,6 +364,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         self.decay_rate = decay_rate
         self.terminal_rate = terminal_rate
         self.data_kind = data_kind
+        self.warm_start = warm_start
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y, sample_weight=None, groups=None):
@@ -386,6 +403,7 @@ class PolynomialDSRegressor(_BasePolynomialDS):
             The certificate did not verify (unless ``on_uncertified="warn"``).
         """
         check_solver(self.solver, self.solver_options)
+        previous = self._warm_start_state()
         demos = self._normalise(X, y, sample_weight, groups)
         alpha, beta = default_degrees(self.n_features_in_, self.alpha, self.beta)
         self._check_margin(beta)
@@ -397,7 +415,29 @@ class PolynomialDSRegressor(_BasePolynomialDS):
             *demos, tube_width=self.tube_width, lead_in=self.lead_in,
             trim_start=self.trim_start)
         result = fit_certified_field(
-            Z, Zdot, sample_weight=weights,
+            Z, Zdot, sample_weight=weights, cache=self._warm_start_cache(previous, alpha, beta),
             **self._fit_options(alpha, beta, smoothing, demos))
         return self._store_fit(result, smoothing, demos)
+
+    def _warm_start_state(self):
+        """What a warm refit reuses of the previous fit (None: a cold fit)."""
+        if not (self.warm_start and self.lyapunov == "learned"
+                and getattr(self, "lyapunov_", None) is not None):
+            return None
+        return dict(attractor=self.attractor_.copy(), axis_scale=self.axis_scale_.copy(),
+                    n_dims=self.n_features_in_, alpha=self.alpha_, beta=self.beta_,
+                    exponents=self.lyapunov_.exponents, gram=self.lyapunov_.gram)
+
+    def _warm_start_cache(self, previous, alpha, beta):
+        """The previous ``V``, in the new per-axis coordinates, as the only
+        Lyapunov start: no data V-steps (a cold fit where the dimension, the
+        degrees or the attractor changed)."""
+        if (previous is None or previous["n_dims"] != self.n_features_in_
+                or (previous["alpha"], previous["beta"]) != (alpha, beta)
+                or not np.allclose(previous["attractor"], self.attractor_, rtol=0,
+                                   atol=1e-12 * self.scale_)):
+            return None
+        gram = rescaled_lyapunov_gram(previous["exponents"], previous["gram"],
+                                      self.axis_scale_ / previous["axis_scale"])
+        return SearchCache(lyapunov_starts=[(gram, "warm start")])
 

@@ -24,6 +24,7 @@ from ._sos import gram_margins
 
 __all__ = [
     "quadratic_lyapunov_gram",
+    "rescaled_lyapunov_gram",
     "lyapunov_values",
     "lyapunov_gradients",
     "lyapunov_data_program",
@@ -59,6 +60,38 @@ def quadratic_lyapunov_gram(lyapunov_exponents, *, higher_weight=0.0, axis_weigh
     diagonal = diagonal / diagonal.sum()
     diagonal = np.maximum(diagonal, min_eigenvalue)
     return np.diag(diagonal / diagonal.sum())
+
+
+def rescaled_lyapunov_gram(lyapunov_exponents, lyapunov_gram, ratio):
+    """The same ``V`` in rescaled coordinates, its Gram matrix at trace one.
+
+    With ``z_old = ratio * z_new`` (per axis), every monomial scales by
+    ``prod_j ratio_j ** e_j``: ``V = m(z_new)^T (L Q L) m(z_new)`` with ``L``
+    the diagonal of those factors. A warm refit starts from it when new data
+    change the per-axis scales but not the attractor.
+
+    Parameters
+    ----------
+    lyapunov_exponents : ndarray of shape (n_basis, n_dims)
+    lyapunov_gram : ndarray of shape (n_basis, n_basis)
+    ratio : ndarray of shape (n_dims,)
+        ``new scale / old scale`` per axis.
+
+    Returns
+    -------
+    gram : ndarray of shape (n_basis, n_basis)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rescaled_lyapunov_gram(np.eye(2, dtype=int), np.eye(2) / 2, np.array([2.0, 1.0]))
+    array([[0.8, 0. ],
+           [0. , 0.2]])
+    """
+    factors = np.prod(np.asarray(ratio, dtype=float) ** np.asarray(lyapunov_exponents), axis=1)
+    gram = factors[:, None] * np.asarray(lyapunov_gram, dtype=float) * factors[None, :]
+    gram = (gram + gram.T) / 2
+    return gram / np.trace(gram)
 
 
 def lyapunov_values(Z, lyapunov_exponents, lyapunov_gram):

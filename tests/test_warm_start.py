@@ -1,0 +1,59 @@
+"""warm_start: a refit after one more demonstration starts from the previous V."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from plyds_sklearn import PolynomialDSRegressor, verify_certificate
+from plyds_sklearn._core._lyapunov import lyapunov_values, rescaled_lyapunov_gram
+from plyds_sklearn.metrics import paper_mse
+
+
+def test_rescaled_gram_is_the_same_function_in_the_new_coordinates():
+    from plyds_sklearn._core._polynomial import monomial_exponents
+
+    rng = np.random.default_rng(0)
+    E = monomial_exponents(3, 1, 2)
+    M = rng.normal(size=(len(E), len(E)))
+    Q = M @ M.T + np.eye(len(E))
+    Q /= np.trace(Q)
+    ratio = np.array([1.3, 0.8, 1.05])  # new scale / old scale
+    Z_new = rng.uniform(-1, 1, size=(200, 3))
+    rescaled = rescaled_lyapunov_gram(E, Q, ratio)
+    assert_allclose(np.trace(rescaled), 1.0)
+    old = lyapunov_values(Z_new * ratio, E, Q)
+    new = lyapunov_values(Z_new, E, rescaled)
+    assert_allclose(new / old, (new / old)[0], rtol=1e-12)  # one positive factor
+
+
+@pytest.mark.parametrize("name", ["Sine", "Angle"])
+def test_refit_after_one_more_demonstration_is_as_good_as_a_cold_fit(lasa, name):
+    motion = lasa(name)
+    X, y, g = motion.data, motion.target, motion.groups
+    first, more, test = g < 4, g < 5, g >= 5
+    warm = PolynomialDSRegressor(warm_start=True).fit(X[first], y[first], groups=g[first])
+    assert not warm.lyapunov_.path.startswith("warm start")  # the first fit is cold
+    warm.fit(X[more], y[more], groups=g[more])
+    cold = PolynomialDSRegressor().fit(X[more], y[more], groups=g[more])
+    assert warm.lyapunov_.path.startswith("warm start")
+    assert warm.certificate_.verified and warm.certificate_.proof == "exact"
+    assert verify_certificate(warm).verified
+    # no data V-steps: fewer conic solves than the cold fit's
+    assert len(warm.fit_history_) < len(cold.fit_history_)
+    warm_mse = paper_mse(y[test], warm.predict(X[test]))
+    cold_mse = paper_mse(y[test], cold.predict(X[test]))
+    assert warm_mse <= 1.01 * cold_mse, (warm_mse, cold_mse)
+
+
+def test_warm_start_falls_back_to_a_cold_fit_when_nothing_carries_over(lasa):
+    motion = lasa("Sine")
+    X, y = motion.data[motion.groups < 3], motion.target[motion.groups < 3]
+    model = PolynomialDSRegressor(alpha=2, beta=1, warm_start=True).fit(X, y)
+    model.set_params(alpha=3).fit(X, y)  # other degrees: another basis
+    assert not model.lyapunov_.path.startswith("warm start")
+    model.set_params(attractor=np.array([1.0, 1.0])).fit(X, y)  # another target
+    assert not model.lyapunov_.path.startswith("warm start")
+    model.set_params(attractor="auto", warm_start=False).fit(X, y)
+    assert not model.lyapunov_.path.startswith("warm start")
+    model.set_params(warm_start=True).fit(X, y)
+    assert model.lyapunov_.path.startswith("warm start")
