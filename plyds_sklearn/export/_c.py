@@ -12,13 +12,18 @@ decimal that reads back as the same double (Python's ``repr``), so the C
 code evaluates the very polynomial (or mixture) that ``predict`` does, in
 another order of rounding.
 
-Polynomials: the monomials are built by the recurrence of
-:func:`~plyds_sklearn._core._polynomial.evaluate_monomials` (each one its
-parent times one variable: one multiplication per monomial, shared between
-the field and ``V``), then ``xdot_i = s_i sum_k c_ki m_k`` and
-``V = sum_a m_a sum_b Q_ab m_b``. A small emitter of our own rather than a
-computer-algebra printer: the output is a table of coefficients and loops
-that a reader can check against ``to_dict()``.
+Polynomials: each component of ``f`` in a multivariate Horner form, one
+coefficient per power of ``u0`` (a Horner form in the other coordinates),
+then Horner in ``u0``: one multiply and one add per term, and short chains
+of dependent operations. Measured (``python -m benchmarks.bench_c_emitters``,
+21 December 2026, beside another job on the 2-core machine) against
+``sympy.horner`` printed by ``sympy.ccode``: on a par (2-D default 21-55 ns
+per state against 37-65, 3-D ``alpha=2`` 12-19 against 13-17, 7-D 271-298
+against 250-272), and three to seven times faster than the first version of
+this emitter, a table of coefficients with a dot product over the monomials
+(154-195, 97 and 870-1330 ns), with one named line per power of ``u0``
+rather than one expression per axis. ``V = m^T Q m`` over its own monomials, built by the
+recurrence of :func:`~plyds_sklearn._core._polynomial.evaluate_monomials`.
 """
 
 import numpy as np
@@ -87,6 +92,59 @@ def _head(prefix, description, n_dims, max_speed):
     return "\n".join(lines) + "\n"
 
 
+def _power(u, n):
+    return " * ".join([u] * n)
+
+
+def _horner(terms, n_dims, variable):
+    """A Horner form in ``u_variable, ..., u_(n_dims - 1)`` of ``terms``, as C.
+
+    ``terms`` maps exponent tuples to coefficients (the exponents of the
+    variables before ``variable`` are ignored). Nested in the first of the
+    variables, each coefficient a Horner form in the rest: one multiply and
+    one add per term, and short chains of dependent operations.
+    """
+    if variable == n_dims:
+        return _number(sum(terms.values()))
+    groups = {}
+    for exponent, c in terms.items():
+        groups.setdefault(exponent[variable], {})[exponent] = c
+    powers = sorted(groups, reverse=True)
+    u = f"u{variable}"
+    expression = _horner(groups[powers[0]], n_dims, variable + 1)
+    for higher, power in zip(powers, powers[1:]):
+        expression = (f"{_grouped(expression)} * {_power(u, higher - power)} + "
+                      f"{_horner(groups[power], n_dims, variable + 1)}")
+    if powers[-1]:
+        expression = f"{_grouped(expression)} * {_power(u, powers[-1])}"
+    return expression
+
+
+def _grouped(expression):
+    # a product's left factor: parenthesised unless a single number or name
+    return expression if " " not in expression else f"({expression})"
+
+
+def _horner_lines(name, terms, n_dims):
+    """C statements that set ``name`` to the polynomial ``terms``: one
+    coefficient per power of ``u0`` (a Horner form in the other variables),
+    then Horner in ``u0``."""
+    groups = {}
+    for exponent, c in terms.items():
+        groups.setdefault(exponent[0], {})[exponent] = c
+    powers = sorted(groups, reverse=True)
+    # "a + -b" printed as "a - b": the same double operation
+    lines = [f"    const double {name}_{p} = "
+             f"{_horner(groups[p], n_dims, 1).replace(' + -', ' - ')};  /* of u0^{p} */\n"
+             for p in powers]
+    expression = f"{name}_{powers[0]}"
+    for higher, power in zip(powers, powers[1:]):
+        expression = f"{_grouped(expression)} * {_power('u0', higher - power)} + {name}_{power}"
+    if powers[-1]:
+        expression = f"{_grouped(expression)} * {_power('u0', powers[-1])}"
+    return lines, expression
+
+
 def polynomial_c_source(*, prefix, attractor, axis_scale, field_exponents, coef,
                         lyapunov_exponents, lyapunov_gram, max_speed=None, description=""):
     """The C header of a polynomial field ``xdot = s * f(u)``, ``u = (x - a) / s``.
@@ -115,65 +173,53 @@ def polynomial_c_source(*, prefix, attractor, axis_scale, field_exponents, coef,
     n_dims = attractor.size
     field_exponents = np.asarray(field_exponents, dtype=np.int64)
     lyapunov_exponents = np.asarray(lyapunov_exponents, dtype=np.int64)
-    # one basis for both: the field's monomials, then any of V's it lacks
-    rows = [tuple(e) for e in field_exponents]
-    index = {e: k for k, e in enumerate(rows)}
-    for e in map(tuple, lyapunov_exponents):
-        if e not in index:
-            index[e] = len(rows)
-            rows.append(e)
-    basis = np.array(rows, dtype=np.int64)
-    plan = _recurrence_plan(basis.tobytes(), basis.shape)
+    plan = _recurrence_plan(lyapunov_exponents.tobytes(), lyapunov_exponents.shape)
     if plan is None:
-        raise ValueError("the monomial basis has a monomial without its parent; "
+        raise ValueError("the Lyapunov basis has a monomial without its parent; "
                          "cannot emit the recurrence")
     P = prefix
-    body = [_head(P, description, n_dims, max_speed),
-            f"#define {P.upper()}_N_MONOMIALS {len(basis)}\n\n",
+    n_basis = len(lyapunov_exponents)
+    body = [_head(P, description, n_dims, max_speed), "\n",
             _array(f"{P}_attractor", attractor),
             _array(f"{P}_axis_scale", axis_scale),
-            "/* f_i(u) = sum_k coef[i][k] m_k(u), u = (x - attractor) / axis_scale */\n",
-            _array(f"{P}_coef", np.asarray(coef, dtype=float).T),
-            "/* V(u) = sum_ab m_{idx[a]}(u) gram[a][b] m_{idx[b]}(u) */\n",
+            "/* V(u) = sum_ab m_a(u) gram[a][b] m_b(u) */\n",
             _array(f"{P}_gram", lyapunov_gram),
-            _array(f"{P}_lyapunov_index", [index[tuple(e)] for e in lyapunov_exponents],
-                   ctype="int"),
-            f"\n/* the monomials of u, each its parent times one coordinate */\n"
-            f"static inline void {P}_monomials(const double *x, double *m)\n{{\n"]
-    for i in range(n_dims):
-        body.append(f"    const double u{i} = (x[{i}] - {P}_attractor[{i}]) / "
-                    f"{P}_axis_scale[{i}];\n")
+            f"\n/* V's monomials of u, each its parent times one coordinate */\n"
+            f"static inline void {P}_lyapunov_monomials(const double *u, double *m)\n{{\n"]
     for k, parent, i in plan:
         exponent = " ".join(f"u{j}" if p == 1 else f"u{j}^{p}"
-                            for j, p in enumerate(basis[k]) if p)
+                            for j, p in enumerate(lyapunov_exponents[k]) if p)
         if parent == -2:
             body.append(f"    m[{k}] = 1.0;\n")
         elif parent == -1:
-            body.append(f"    m[{k}] = u{i};\n")
+            body.append(f"    m[{k}] = u[{i}];\n")
         else:
-            body.append(f"    m[{k}] = m[{parent}] * u{i};  /* {exponent} */\n")
-    n_field = len(field_exponents)
+            body.append(f"    m[{k}] = m[{parent}] * u[{i}];  /* {exponent} */\n")
     body.append("}\n\n")
-    body.append(
-        f"static inline void {P}_velocity(const double *x, double *xdot)\n{{\n"
-        f"    double m[{P.upper()}_N_MONOMIALS];\n"
-        f"    {P}_monomials(x, m);\n"
-        f"    for (int i = 0; i < {n_dims}; ++i) {{\n"
-        f"        double s = 0.0;\n"
-        f"        for (int k = 0; k < {n_field}; ++k) s += {P}_coef[i][k] * m[k];\n"
-        f"        xdot[i] = {P}_axis_scale[i] * s;\n"
-        f"    }}\n" + _speed_limit(P, n_dims, max_speed) + "}\n\n")
-    n_basis = len(lyapunov_exponents)
+    # f_i in Horner form, the coefficients inline (as ``to_dict()["coef"]``)
+    velocity = [f"static inline void {P}_velocity(const double *x, double *xdot)\n{{\n"]
+    velocity += [f"    const double u{j} = (x[{j}] - {P}_attractor[{j}]) / {P}_axis_scale[{j}];\n"
+                 for j in range(n_dims)]
+    coef = np.asarray(coef, dtype=float)
+    for i in range(n_dims):
+        terms = {tuple(e): c for e, c in zip(field_exponents, coef[:, i]) if c != 0.0}
+        if not terms:
+            velocity.append(f"    xdot[{i}] = 0.0;\n")
+            continue
+        lines, expression = _horner_lines(f"f{i}", terms, n_dims)
+        velocity += [f"    /* f_{i}(u), by the powers of u0 */\n", *lines,
+                     f"    xdot[{i}] = {P}_axis_scale[{i}] * ({expression});\n"]
+    body.append("".join(velocity) + _speed_limit(P, n_dims, max_speed) + "}\n\n")
     body.append(
         f"static inline double {P}_lyapunov(const double *x)\n{{\n"
-        f"    double m[{P.upper()}_N_MONOMIALS];\n"
-        f"    {P}_monomials(x, m);\n"
-        f"    double v = 0.0;\n"
+        f"    double u[{n_dims}], m[{n_basis}], v = 0.0;\n"
+        f"    for (int j = 0; j < {n_dims}; ++j) u[j] = (x[j] - {P}_attractor[j]) / "
+        f"{P}_axis_scale[j];\n"
+        f"    {P}_lyapunov_monomials(u, m);\n"
         f"    for (int a = 0; a < {n_basis}; ++a) {{\n"
         f"        double row = 0.0;\n"
-        f"        for (int b = 0; b < {n_basis}; ++b) "
-        f"row += {P}_gram[a][b] * m[{P}_lyapunov_index[b]];\n"
-        f"        v += m[{P}_lyapunov_index[a]] * row;\n"
+        f"        for (int b = 0; b < {n_basis}; ++b) row += {P}_gram[a][b] * m[b];\n"
+        f"        v += m[a] * row;\n"
         f"    }}\n"
         f"    return v;\n}}\n\n")
     body.append(f"#endif /* {_guard(P)} */\n")
