@@ -327,6 +327,7 @@ class DynamicalSystemMixin:
 
     def _one_state_frame(self):
         """``(offset, unit, field)`` as :meth:`_rollout_frame`, with ``field``
-        taking and returning one state of shape ``(n_dims,)``."""
-        offset, unit, field = self._rollout_frame()
+        taking and returning one state of shape ``(n_dims,)``: of a copy of
+        this fit, which a later ``fit`` does not change."""
+        offset, unit, field = copy.deepcopy(self)._rollout_frame()
         return offset, unit, lambda u: field(u[None])[0]

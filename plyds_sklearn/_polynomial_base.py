@@ -295,7 +295,7 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             ``scale``, ``axis_scale``, ``max_demo_speed``, ``field_exponents``,
             ``coef``, ``lyapunov_exponents``, ``lyapunov_gram``,
             ``lyapunov_path``, ``gram_exponents``, ``decrease_gram``, ``eps``,
-            ``smoothing``, ``training_loss``.
+            ``smoothing``, ``training_loss``, ``flow_data``.
 
         See Also
         --------
@@ -345,6 +345,7 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             "eps": float(cert.eps),
             "smoothing": float(self.smoothing_),
             "training_loss": float(self.training_loss_),
+            "flow_data": bool(self.flow_data_),
         }
 
     @classmethod
@@ -412,6 +413,8 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         model.beta_ = int(model.lyapunov_.exponents.sum(axis=1).max())
         model.smoothing_ = float(data["smoothing"])
         model.training_loss_ = float(data["training_loss"])
+        # exports written before 21 December 2026 do not say: read as recordings
+        model.flow_data_ = bool(data.get("flow_data", False))
         model.fit_history_ = []
         model.n_iter_ = 0
         # the exported G, checked (not trusted) by verify_certificate

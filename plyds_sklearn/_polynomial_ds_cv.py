@@ -102,6 +102,16 @@ class _FoldData:
                 )[0]
 
 
+def _without_tube_and_lead_in(candidates):
+    """The candidates with tube width and lead-in 0, duplicates dropped (the
+    grid's order kept)."""
+    unique = {}
+    for candidate in candidates:
+        candidate = {**candidate, "tube_width": 0.0, "lead_in": 0.0}
+        unique.setdefault(tuple(sorted(candidate.items())), candidate)
+    return list(unique.values())
+
+
 def _fit_candidate(model, params, data, demos, certified):
     """Fit one candidate on a fold's shared data; return whether it is certified
     (None for an unconstrained fit)."""
@@ -286,9 +296,9 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         resolved from ``"auto"``).
     flow_data_ : bool
         Whether the demonstrations were read as trajectories of a running
-        flow (``data_kind`` resolved). Then the tube and lead-in priors were
-        not used, and the search tried only the grid's settings without
-        them (``tube_width`` and ``lead_in`` 0), when it has them.
+        flow (``data_kind`` resolved, on all the data; every fold keeps that
+        reading). Then the tube and lead-in priors were not used: the
+        search's candidates have ``tube_width`` and ``lead_in`` 0.
     best_index_ : int
         Index in ``cv_results_["params"]`` of the chosen combination: the
         first of ``selection_order_``, or with unconstrained fold fits the
@@ -519,11 +529,14 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
                                        horizon=horizon)
         return check_scoring(self, scoring=self.scoring)
 
-    def _base_estimator(self):
+    def _base_estimator(self, data_kind=None):
         # the candidates' estimator: the parameters the two estimators share
-        # as given, the searched ones set per candidate
-        return PolynomialDSRegressor(**{key: getattr(self, key)
-                                        for key in _BasePolynomialDS._parameter_constraints})
+        # as given (data_kind as resolved on all the data, when given), the
+        # searched ones set per candidate
+        params = {key: getattr(self, key) for key in _BasePolynomialDS._parameter_constraints}
+        if data_kind is not None:
+            params["data_kind"] = data_kind
+        return PolynomialDSRegressor(**params)
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y, sample_weight=None, groups=None):
@@ -570,15 +583,16 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         self.n_splits_ = len(folds)
         demo_labels = None if self.single_demonstration_ else labels
         demos = self._normalise(X, y, sample_weight, demo_labels, validated=True)
-        if self._flow(demos[0], demos[1], demos[3]):
-            # trajectories of a flow get no tube and no lead-in: every prior
-            # setting would give the same training samples
-            candidates = [c for c in candidates
-                          if c["tube_width"] == 0 and c["lead_in"] == 0] or candidates
+        flow = self._flow(demos[0], demos[1], demos[3])
+        if flow:
+            # trajectories of a flow get no tube and no lead-in: the prior
+            # settings collapse to one (each fold keeps this reading)
+            candidates = _without_tube_and_lead_in(candidates)
+        data_kind = "flow" if flow else "recordings"
         data = (X, y, sample_weight, labels, demo_labels, folds, scorer)
         refits = {}  # candidate (its parameters) -> its fit on all the data
         self.prior_scores_ = []
-        self._search(candidates, *data, certified=certified)
+        self._search(candidates, *data, certified=certified, data_kind=data_kind)
         params, result, cost = self._refit(demos, certified, refits)
         if not certified and self.fold_fits == "auto" and cost > BINDING_COST:
             # the certificate binds on these data: unconstrained fields may rank
@@ -586,7 +600,8 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
             # prior setting stays the one the rollouts chose
             certified = True
             same = [c for c in candidates if _setting(c) == _setting(params)]
-            self._search(same, *data, certified=certified, compare_priors=False)
+            self._search(same, *data, certified=certified, data_kind=data_kind,
+                         compare_priors=False)
             params, result, cost = self._refit(demos, certified, refits)
         self.fold_fits_ = "certified" if certified else "unconstrained"
         self.constraint_cost_ = cost
@@ -614,11 +629,12 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         return self._velocity_scored_settings(candidates) and not self.single_demonstration_
 
     def _search(self, candidates, X, y, sample_weight, labels, demo_labels, folds, scorer,
-                *, certified, compare_priors=True):
+                *, certified, data_kind, compare_priors=True):
         """Score every candidate on every fold; set ``cv_results_`` and
         ``selection_order_`` (the candidates in the order they are preferred:
-        see Notes)."""
-        base = self._base_estimator()
+        see Notes). ``data_kind``: what the data were read as on all of them,
+        which every fold keeps."""
+        base = self._base_estimator(data_kind)
         results = Parallel(n_jobs=self.n_jobs)(
             delayed(_fold_scores)(base, candidates, X, y, sample_weight, demo_labels, train,
                                   test, scorer, certified)

@@ -123,3 +123,17 @@ def test_bad_requests_are_rejected(models, lasa):
         to_c(bc)
     with pytest.raises(Exception, match="not fitted"):
         to_c(PolynomialDSRegressor())
+
+
+def test_a_field_without_some_coordinate_builds_without_warnings(models, tmp_path):
+    # the second component zero: u1 may go unused; the header must still build
+    # cleanly and evaluate what predict does (the certificate no longer holds)
+    import copy
+
+    model = copy.deepcopy(models["PLYDS 2-D"][0])
+    model.coef_[:, 1] = 0.0
+    model.coef_[model.field_exponents_[:, 1] > 0, :] = 0.0
+    velocity, _ = compile_header(to_c(model, prefix="flat"), "flat", 2, tmp_path)
+    states = _states(models["PLYDS 2-D"][1], n=500)
+    expected = model.predict(states)
+    assert_allclose(velocity(states), expected, rtol=0, atol=1e-10 * np.abs(expected).max())

@@ -369,8 +369,9 @@ def test_the_cv_estimator_and_the_base_share_their_parameters():
     base = set(PolynomialDSRegressor().get_params())
     shared = set(_BasePolynomialDS._parameter_constraints)
     # every parameter of the base is either shared (same name, same constraint)
-    # or searched by the CV estimator (a grid of it)
-    assert base == shared | set(GRID_KEYS)
+    # or searched by the CV estimator (a grid of it), but warm_start: a refit
+    # of one fit starts from it, a search has many
+    assert base == shared | set(GRID_KEYS) | {"warm_start"}
     assert shared <= set(PolynomialDSRegressorCV().get_params())
     for key in shared:
         assert (PolynomialDSRegressorCV._parameter_constraints[key]

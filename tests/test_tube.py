@@ -206,6 +206,12 @@ def test_starts_from_rest_tells_recordings_from_trajectories_cut_from_a_flow():
     assert flow_trajectories(Xf, Vf, flow_demos)
     assert not flow_trajectories(Xf, Vf, flow_demos[:1])  # one trajectory: no evidence
     assert np.all(starts_from_rest(Vf, flow_demos, fraction=0.0))  # the rule switched off
+    # a demonstration that never moves is at rest; fragments do not vote
+    still = np.zeros((50, 2))
+    assert starts_from_rest(still, [np.arange(50)]).tolist() == [True]
+    pieces = np.vstack([X, Xf[:20], Xf[300:320]])
+    assert not flow_trajectories(pieces, np.vstack([V, Vf[:20], Vf[300:320]]),
+                                 demos + [np.arange(400, 420), np.arange(420, 440)])
     # one in motion of three is not most of them
     assert not flow_trajectories(np.vstack([X, Xf[:300]]), np.vstack([V, Vf[:300]]),
                                  demos + [flow_demos[0] + 400])

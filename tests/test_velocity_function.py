@@ -101,9 +101,13 @@ def test_the_speed_limit_keeps_the_direction_and_the_lyapunov_decrease(fitted, s
         assert np.all(after < before)
 
 
-def test_the_function_evaluates_the_fit_it_was_made_from(sine):
+@pytest.mark.parametrize("make", [lambda: PolynomialDSRegressor(alpha=2, beta=1),
+                                  lambda: PolynomialLSRegressor(alpha=2),
+                                  lambda: LPVDSRegressor(random_state=0)],
+                         ids=["PLYDS", "LS", "LPV-DS"])
+def test_the_function_evaluates_the_fit_it_was_made_from(sine, make):
     X, y = sine
-    model = PolynomialDSRegressor(alpha=2, beta=1).fit(X, y)
+    model = make().fit(X, y)
     step = model.velocity_function()
     before = step(X[5]).copy()
     with warnings.catch_warnings():

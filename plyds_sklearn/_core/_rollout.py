@@ -97,6 +97,8 @@ def one_state_speed_limit(max_speed):
 
     def limited(v):
         speed = float(np.sqrt(v @ v))
+        if speed == np.inf:  # |v| beyond 1e154: v @ v overflows
+            speed = float(np.hypot.reduce(v))
         return v * (limit / speed) if speed > limit else v
 
     return limited

@@ -37,6 +37,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import pdist
 
+from ._demonstrations import _FRAGMENT_FRACTION
+
 __all__ = ["corrective_samples", "default_lead_in", "flow_trajectories", "lead_in_samples",
            "perpendicular_directions", "prior_samples", "start_transient_mask",
            "starts_from_rest", "training_samples"]
@@ -367,8 +369,9 @@ def starts_from_rest(velocities, demos, *, axis_extent=None, fraction=None):
     if axis_extent is not None:
         velocities = velocities / np.asarray(axis_extent, dtype=float)
     speeds = np.linalg.norm(velocities, axis=1)
-    return np.array([len(demo) == 0 or speeds[demo[0]] < fraction * speeds[demo].max()
-                     for demo in demos], dtype=bool)
+    # a demonstration that never moves is at rest
+    return np.array([len(demo) == 0 or not speeds[demo[0]] >= fraction * speeds[demo].max()
+                     or speeds[demo].max() == 0 for demo in demos], dtype=bool)
 
 
 # ... and their starts are scattered when the median distance between two starts
@@ -379,7 +382,9 @@ _SCATTERED_STARTS = 0.5
 def flow_trajectories(X, velocities, demos, *, axis_extent=None, fraction=None):
     """Whether the demonstrations are trajectories of a running flow from scattered starts.
 
-    True when there are at least two, more than half of them start in motion
+    True when there are at least two (fragments shorter than a tenth of the
+    median demonstration, or of one sample, not counted), more than half of
+    them start in motion
     (:func:`starts_from_rest`), and their starts are scattered: the median
     distance between two starts is at least half the median distance from a
     start to the target. Such data are samples of a field from starts all
@@ -418,12 +423,16 @@ def flow_trajectories(X, velocities, demos, *, axis_extent=None, fraction=None):
     >>> flow_trajectories(X, V, [np.arange(3)])  # one trajectory: no evidence
     False
     """
+    # fragments (the pieces a chaining of shuffled rows could not place) do not vote
+    lengths = np.array([len(demo) for demo in demos])
+    demos = [demo for demo, n in zip(demos, lengths)
+             if n >= 2 and n >= _FRAGMENT_FRACTION * np.median(lengths)]
     if len(demos) < 2:
         return False
     at_rest = starts_from_rest(velocities, demos, axis_extent=axis_extent, fraction=fraction)
     if np.sum(~at_rest) <= 0.5 * len(demos):
         return False
-    starts = np.asarray(X, dtype=float)[[demo[0] for demo in demos if len(demo)]]
+    starts = np.asarray(X, dtype=float)[[demo[0] for demo in demos]]
     reach = np.median(np.linalg.norm(starts, axis=1))
     return bool(reach > 0 and np.median(pdist(starts)) >= _SCATTERED_STARTS * reach)
 

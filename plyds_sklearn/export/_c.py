@@ -61,10 +61,20 @@ def _guard(prefix):
 def _speed_limit(prefix, n_dims, max_speed):
     if max_speed is None:
         return ""
+    limit = f"{prefix.upper()}_MAX_SPEED"
     return (f"    {{\n        double speed2 = 0.0;\n"
             f"        for (int i = 0; i < {n_dims}; ++i) speed2 += xdot[i] * xdot[i];\n"
-            f"        if (speed2 > {prefix.upper()}_MAX_SPEED * {prefix.upper()}_MAX_SPEED) {{\n"
-            f"            const double factor = {prefix.upper()}_MAX_SPEED / sqrt(speed2);\n"
+            f"        double speed = sqrt(speed2);\n"
+            f"        if (isinf(speed2)) {{  /* |xdot| beyond 1e154: measure it scaled */\n"
+            f"            double big = 0.0, scaled = 0.0;\n"
+            f"            for (int i = 0; i < {n_dims}; ++i) "
+            f"if (fabs(xdot[i]) > big) big = fabs(xdot[i]);\n"
+            f"            for (int i = 0; i < {n_dims}; ++i) "
+            f"scaled += (xdot[i] / big) * (xdot[i] / big);\n"
+            f"            speed = big * sqrt(scaled);\n"
+            f"        }}\n"
+            f"        if (speed > {limit}) {{\n"
+            f"            const double factor = {limit} / speed;\n"
             f"            for (int i = 0; i < {n_dims}; ++i) xdot[i] *= factor;\n"
             f"        }}\n    }}\n")
 
@@ -200,6 +210,9 @@ def polynomial_c_source(*, prefix, attractor, axis_scale, field_exponents, coef,
     velocity = [f"static inline void {P}_velocity(const double *x, double *xdot)\n{{\n"]
     velocity += [f"    const double u{j} = (x[{j}] - {P}_attractor[{j}]) / {P}_axis_scale[{j}];\n"
                  for j in range(n_dims)]
+    # a coordinate that no term uses (a field without it) is not a warning
+    velocity += [f"    (void)u{j};\n" for j in range(n_dims)
+                 if not np.any((np.asarray(coef) != 0).any(axis=1) & (field_exponents[:, j] > 0))]
     coef = np.asarray(coef, dtype=float)
     for i in range(n_dims):
         terms = {tuple(e): c for e, c in zip(field_exponents, coef[:, i]) if c != 0.0}
@@ -269,7 +282,7 @@ static inline void {Q}_velocity(const double *x, double *xdot)
         double q = 0.0;
         for (int i = 0; i < {n_dims}; ++i) {{
             double y = 0.0;
-            for (int j = 0; j <= i; ++j) y += {Q}_inverse_chol[k][i][j] * (z[j] - {Q}_mean[k][j]);
+            for (int j = 0; j < {n_dims}; ++j) y += {Q}_inverse_chol[k][i][j] * (z[j] - {Q}_mean[k][j]);
             q += y * y;
         }}
         log_h[k] = {Q}_log_weight[k] - 0.5 * q;
