@@ -70,7 +70,11 @@ def test_fit_with_eliminated_coefficients_matches_the_full_fit(monkeypatch):
     speed = np.sqrt(np.mean(np.sum(y**2, axis=1)))
     difference = eliminated.predict(X) - full.predict(X)
     assert np.sqrt(np.mean(np.sum(difference**2, axis=1))) < TOL * speed
-    assert_allclose(eliminated.training_loss_, full.training_loss_, rtol=TOL)
+    # the trajectories of a known system, read as a flow (no tube, no lead-in), are
+    # fitted almost exactly: the losses are ~1e-8 of speed**2, where the solvers'
+    # own accuracy (relative to the objective's scale, speed**2) dominates
+    assert_allclose(eliminated.training_loss_, full.training_loss_, rtol=TOL,
+                    atol=1e-8 * speed**2)
     # the certified field converges from far outside the data
     paths = eliminated.rollout(3 * X[::60], dt=0.05, n_steps=400)
     assert np.abs(paths[:, -1]).max() < 1e-2
