@@ -312,16 +312,13 @@ class DynamicalSystemMixin:
                             f"or None; got {type(target).__name__}.")
         offset, unit, one_state = self._one_state_frame()
         offset, unit = np.array(offset, dtype=float), np.array(unit, dtype=float)
-        if target is None:
-            def velocity(x):
-                return limited(unit * one_state((np.asarray(x, dtype=float) - offset) / unit))
-        else:
-            # offset - attractor_: where the frame sits relative to the target
-            shift = offset - self.attractor_
+        # the frame's origin relative to the target, carried to the current one
+        shift = offset - self.attractor_
+        origin = (lambda: offset) if target is None else (
+            lambda: np.asarray(target(), dtype=float) + shift)
 
-            def velocity(x):
-                origin = np.asarray(target(), dtype=float) + shift
-                return limited(unit * one_state((np.asarray(x, dtype=float) - origin) / unit))
+        def velocity(x):
+            return limited(unit * one_state((np.asarray(x, dtype=float) - origin()) / unit))
 
         return velocity
 

@@ -279,6 +279,14 @@ def lead_in_samples(X, velocities, weights, *, length, demos, weight=0.25, clear
     return tuple(np.concatenate(parts) for parts in zip(*out))
 
 
+def _speeds(velocities, axis_extent=None):
+    # |v| per sample, measured per axis extent when given
+    velocities = np.asarray(velocities, dtype=float)
+    if axis_extent is not None:
+        velocities = velocities / np.asarray(axis_extent, dtype=float)
+    return np.linalg.norm(velocities, axis=1)
+
+
 def start_transient_mask(velocities, *, fraction, demos, axis_extent=None):
     """The samples left once each demonstration's acceleration from rest is cut.
 
@@ -311,10 +319,7 @@ def start_transient_mask(velocities, *, fraction, demos, axis_extent=None):
     >>> start_transient_mask(V, fraction=0.5, demos=[np.arange(6)]).tolist()
     [False, False, True, True, True, True]
     """
-    velocities = np.asarray(velocities, dtype=float)
-    if axis_extent is not None:
-        velocities = velocities / np.asarray(axis_extent, dtype=float)
-    speeds = np.linalg.norm(velocities, axis=1)
+    speeds = _speeds(velocities, axis_extent)
     keep = np.ones(len(speeds), dtype=bool)
     if fraction <= 0:
         return keep
@@ -365,13 +370,11 @@ def starts_from_rest(velocities, demos, *, axis_extent=None, fraction=None):
     fraction = _IN_MOTION_FRACTION if fraction is None else fraction
     if fraction <= 0:
         return np.ones(len(demos), dtype=bool)
-    velocities = np.asarray(velocities, dtype=float)
-    if axis_extent is not None:
-        velocities = velocities / np.asarray(axis_extent, dtype=float)
-    speeds = np.linalg.norm(velocities, axis=1)
-    # a demonstration that never moves is at rest
-    return np.array([len(demo) == 0 or not speeds[demo[0]] >= fraction * speeds[demo].max()
-                     or speeds[demo].max() == 0 for demo in demos], dtype=bool)
+    speeds = _speeds(velocities, axis_extent)
+    # a demonstration that never moves (peak 0) is at rest
+    return np.array([len(demo) == 0 or speeds[demo].max() == 0
+                     or speeds[demo[0]] < fraction * speeds[demo].max()
+                     for demo in demos], dtype=bool)
 
 
 # ... and their starts are scattered when the median distance between two starts

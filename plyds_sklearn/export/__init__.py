@@ -91,7 +91,7 @@ def to_c(model, path=None, *, prefix="plyds", max_speed=None):
     description = (
         f"{type(model).__name__}, plyds-sklearn {__version__}; certificate "
         f"{'verified' if certificate.verified else 'NOT verified'}"
-        f" ({getattr(certificate, 'proof', 'exact')} proof).")
+        f" ({certificate.proof} proof).")
     if isinstance(model, _BasePolynomialDS):
         description += (f"\nalpha={model.alpha_}, beta={model.beta_}: f of degree "
                         f"{2 * model.alpha_ - 1}, V of degree {2 * model.beta_}.")
