@@ -8,6 +8,8 @@ import numpy as np
 from .._core import _dtw
 from .._core._dtw import path_length
 from .._core._demonstrations import interval_moments, recover_demonstrations, split_at_jumps
+from ..orientation._metrics import ORIENTATION_METRICS, orientation_errors
+from ..orientation._quaternion import quaternion_state_derivative
 from ..utils._sklearn import check_is_fitted
 
 __all__ = [
@@ -320,6 +322,24 @@ def reproduction_errors(estimator, demos, *, dt, horizon=2.0, max_points=200):
                                    n_steps=max(n_steps, 1))
         for i, path in zip(same, rolled):
             paths[i] = path
+    columns = getattr(estimator, "_orientation_columns", None)
+    if columns is None:
+        errors = _position_errors(paths, demos, estimator.attractor_, max_points)
+    else:  # the position columns as positions, the quaternion's by angles
+        quaternion = columns[0]
+        position = np.delete(np.arange(demos[0].shape[1]),
+                             np.arange(demos[0].shape[1])[quaternion])
+        errors = {} if len(position) == 0 else _position_errors(
+            [path[:, position] for path in paths], [demo[:, position] for demo in demos],
+            estimator.attractor_[position], max_points)
+        errors.update(orientation_errors(
+            [path[:, quaternion] for path in paths], [demo[:, quaternion] for demo in demos],
+            estimator.attractor_[quaternion], max_points=max_points))
+    errors["paths"] = paths
+    return errors
+
+
+def _position_errors(paths, demos, attractor, max_points):
     out = {name: [] for name in ROLLOUT_METRICS}
     for path, demo in zip(paths, demos):
         dtw = dtw_distance(path, demo, max_points=max_points)
@@ -328,10 +348,8 @@ def reproduction_errors(estimator, demos, *, dt, horizon=2.0, max_points=200):
         out["relative_dtw"].append(dtw / _dtw.dtw_scale(demo, max_points))
         out["mse"].append(rollout_mse(path, demo))
         out["sea"].append(swept_error_area(aligned, demo))
-        out["final_error"].append(float(np.linalg.norm(path[-1] - estimator.attractor_)))
-    errors = {key: np.asarray(value) for key, value in out.items()}
-    errors["paths"] = paths
-    return errors
+        out["final_error"].append(float(np.linalg.norm(path[-1] - attractor)))
+    return {key: np.asarray(value) for key, value in out.items()}
 
 
 def stability_rate(estimator, X, *, factor=3.0, n_starts=200, n_steps=None, dt=None,
@@ -423,16 +441,22 @@ class _LastRollouts(threading.local):
 
     def errors(self, estimator, X, y, *, dt, horizon, max_points):
         X = np.ascontiguousarray(X, dtype=float)
+        points, derivative = X, y
+        columns = getattr(estimator, "_orientation_columns", None)
         if y is not None:  # rows in any order: the velocities tell the time order
             y = np.ascontiguousarray(y, dtype=float)
-            demos = recover_demonstrations(X, y)[0]
+            if columns is not None:  # quaternions: one hemisphere, qdot from W
+                points, derivative = quaternion_state_derivative(X, y, *columns)
+            else:
+                derivative = y
+            demos = recover_demonstrations(points, derivative)[0]
         else:
             demos = split_demonstrations(X)
         if isinstance(dt, str):  # "infer": each demonstration's own
             if y is None:
                 raise ValueError("a rollout scorer with dt='infer' needs the velocities y "
                                  "of the demonstrations it scores.")
-            dt = tuple(sample_interval(X[idx], y[idx]) for idx in demos)
+            dt = tuple(sample_interval(points[idx], derivative[idx]) for idx in demos)
         key = (hash(X.tobytes()), X.shape, None if y is None else hash(y.tobytes()), dt,
                horizon, max_points)
         state = _fitted_state(estimator)
@@ -441,7 +465,7 @@ class _LastRollouts(threading.local):
                 and len(entry[1]) == len(state)
                 and all(a is b for a, b in zip(entry[1], state))):
             return entry[3]
-        errors = reproduction_errors(estimator, [X[idx] for idx in demos], dt=dt,
+        errors = reproduction_errors(estimator, [points[idx] for idx in demos], dt=dt,
                                      horizon=horizon, max_points=max_points)
         # the fitted values themselves are held: `is` cannot match a recycled object
         self._entry = (weakref.ref(estimator), state, key, errors)
@@ -497,8 +521,9 @@ def make_rollout_scorer(metric, *, dt="infer", horizon=2.0, max_points=200,
     >>> bool(all(scores > -1.0))  # every held-out rollout ends within 1 mm
     True
     """
-    if metric not in ROLLOUT_METRICS:
-        raise ValueError(f"metric must be one of {', '.join(map(repr, ROLLOUT_METRICS))}; "
+    metrics = ROLLOUT_METRICS + ORIENTATION_METRICS
+    if metric not in metrics:
+        raise ValueError(f"metric must be one of {', '.join(map(repr, metrics))}; "
                          f"got {metric!r}.")
     if isinstance(dt, str) and dt != "infer":
         raise ValueError(f"dt must be a positive number or 'infer'; got {dt!r}.")
@@ -511,6 +536,10 @@ def make_rollout_scorer(metric, *, dt="infer", horizon=2.0, max_points=200,
         estimator = getattr(estimator, "best_estimator_", estimator)  # a search
         errors = _LAST_ROLLOUTS.errors(estimator, X, y, dt=dt, horizon=horizon,
                                        max_points=max_points)
+        if metric not in errors:
+            raise ValueError(f"the rollout metric {metric!r} does not apply to a "
+                             f"{type(estimator).__name__}; its metrics are "
+                             f"{', '.join(sorted(set(errors) - {'paths'}))}.")
         return -float(reduce(errors[metric]))
 
     scorer.__name__ = f"neg_{metric}" if aggregate == "mean" else f"neg_max_{metric}"

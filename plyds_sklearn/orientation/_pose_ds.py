@@ -1,0 +1,220 @@
+"""PoseDSRegressor: position and orientation policies, each certified, side by side."""
+
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin, clone
+
+from .._base import unchecked_velocity
+from .._core._demonstrations import recover_demonstrations
+from .._core._rollout import default_max_speed
+from .._polynomial_ds import PolynomialDSRegressor
+from ..utils._sklearn import HasMethods, _fit_context, check_is_fitted, validate_data
+from ._quaternion import quaternion_state_derivative
+from ._quaternion_ds import QuaternionDSRegressor, check_quaternions
+
+__all__ = ["PoseDSRegressor"]
+
+
+def _demonstration_labels(X, Y, groups):
+    """One label per row: the demonstrations of the poses (from ``groups`` or found)."""
+    check_quaternions(X[:, 3:], what="X[:, 3:]")
+    state, derivative = quaternion_state_derivative(X, Y, slice(3, 7), slice(3, 6))
+    demos, _ = recover_demonstrations(state, derivative, groups)
+    labels = np.empty(len(X), dtype=int)
+    for label, rows in enumerate(demos):
+        labels[rows] = label
+    return labels
+
+
+class PoseDSRegressor(RegressorMixin, BaseEstimator):
+    """A full-pose policy: a certified position field and a certified orientation field.
+
+    The state is ``[p, q]`` (position, unit quaternion ``(x, y, z, w)``) and
+    the output ``[v, W]`` (linear velocity, world-frame angular velocity in
+    rad/s). The position policy ``v = f(p)`` and the orientation policy ``W
+    = g(q)`` (:class:`QuaternionDSRegressor`) are fitted to the same
+    demonstrations and run side by side: the pose converges because each
+    part does (the sum of their Lyapunov functions decreases), with each
+    part's proof and region as its own certificate states. No coupling is
+    learned: the orientation does not wait for the position, nor the
+    reverse.
+
+    Parameters
+    ----------
+    position : estimator, default=None
+        The position estimator (cloned); ``None``: ``PolynomialDSRegressor()``.
+    orientation : estimator, default=None
+        The orientation estimator (cloned), fitted on ``(q, W)``; ``None``:
+        ``QuaternionDSRegressor()``.
+
+    Attributes
+    ----------
+    position_estimator_, orientation_estimator_ : estimator
+        The fitted parts.
+    position_certificate_, orientation_certificate_ : certificate or None
+        Their certificates.
+    attractor_ : ndarray of shape (7,)
+        Target position and target quaternion.
+    max_demo_speed_ : float
+        Fastest demonstrated linear speed.
+    max_demo_angular_speed_ : float
+        Fastest demonstrated angular speed (rad/s).
+    n_features_in_ : int
+        7.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plyds_sklearn.orientation import PoseDSRegressor, quaternion_exp
+    >>> from plyds_sklearn.orientation import angular_velocities
+    >>> t = np.linspace(0.0, 1.0, 200)[:, None]
+    >>> s = 1.0 - (10 * t**3 - 15 * t**4 + 6 * t**5)
+    >>> demos = []
+    >>> for start, turn in (([80.0, 20.0, 40.0], [1.0, 0.5, 0.0]),
+    ...                     ([60.0, -40.0, 10.0], [0.0, -0.8, 0.6])):
+    ...     q = quaternion_exp(s * turn)
+    ...     demos.append((np.hstack([s * start, q]),
+    ...                   np.hstack([np.gradient(s * start, 1 / 199, axis=0),
+    ...                              angular_velocities(q, 1 / 199)])))
+    >>> X, Y = (np.vstack(part) for part in zip(*demos))
+    >>> model = PoseDSRegressor().fit(X, Y, groups=np.repeat([0, 1], 200))
+    >>> model.predict(X[:2]).shape, model.attractor_.round(3).tolist()
+    ((2, 6), [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    """
+
+    # where the quaternion sits in the state and W in the velocity (the metrics read it)
+    _orientation_columns = (slice(3, 7), slice(3, 6))
+
+    _parameter_constraints = {
+        "position": [HasMethods(["fit", "predict"]), None],
+        "orientation": [HasMethods(["fit", "predict"]), None],
+    }
+
+    def __init__(self, position=None, orientation=None):
+        self.position = position
+        self.orientation = orientation
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = False
+        return tags
+
+    @_fit_context(prefer_skip_nested_validation=False)
+    def fit(self, X, y, sample_weight=None, groups=None):
+        """Fit both policies to demonstrated poses and their velocities.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, 7)
+            ``[p, q]``: positions and unit quaternions ``(x, y, z, w)``.
+        y : array-like of shape (n_samples, 6)
+            ``[v, W]``: linear velocities and world-frame angular velocities
+            (rad/s).
+        sample_weight : array-like of shape (n_samples,), default=None
+        groups : array-like of shape (n_samples,), default=None
+            Demonstration of each sample; ``None``: found in the data. Both
+            parts see the same demonstrations.
+
+        Returns
+        -------
+        self : PoseDSRegressor
+        """
+        X, y = validate_data(self, X, y, multi_output=True, y_numeric=True,
+                             ensure_min_samples=2, dtype=np.float64)
+        if X.shape[1] != 7 or y.ndim != 2 or y.shape[1] != 6:
+            raise ValueError("PoseDSRegressor needs X of shape (n_samples, 7) = [p, q] "
+                             "and y of shape (n_samples, 6) = [v, W]; got "
+                             f"{X.shape} and {y.shape}.")
+        labels = _demonstration_labels(X, y, groups)
+        keywords = {"groups": labels}
+        if sample_weight is not None:
+            keywords["sample_weight"] = sample_weight
+        position = PolynomialDSRegressor() if self.position is None else clone(self.position)
+        orientation = (QuaternionDSRegressor() if self.orientation is None
+                       else clone(self.orientation))
+        position.fit(X[:, :3], y[:, :3], **keywords)
+        orientation.fit(X[:, 3:], y[:, 3:], **keywords)
+
+        self.position_estimator_ = position
+        self.orientation_estimator_ = orientation
+        self.position_certificate_ = getattr(position, "certificate_", None)
+        self.orientation_certificate_ = getattr(orientation, "certificate_", None)
+        self.attractor_ = np.concatenate([position.attractor_, orientation.attractor_])
+        self.max_demo_speed_ = float(np.max(np.linalg.norm(y[:, :3], axis=1)))
+        self.max_demo_angular_speed_ = orientation.max_demo_angular_speed_
+        return self
+
+    def predict(self, X):
+        """``[v, W]`` of the policy at each pose.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, 7)
+
+        Returns
+        -------
+        y : ndarray of shape (n_samples, 6)
+        """
+        check_is_fitted(self)
+        X = validate_data(self, X, reset=False, dtype=np.float64)
+        return np.hstack([unchecked_velocity(self.position_estimator_)(X[:, :3]),
+                          self.orientation_estimator_.predict(X[:, 3:])])
+
+    def rollout(self, X0, *, dt, n_steps, max_speed=None, max_angular_speed=None):
+        """Integrate both policies from one or more start poses.
+
+        The position with RK4, the orientation on the unit quaternions
+        (:meth:`QuaternionDSRegressor.rollout`); the parts are independent,
+        so integrating them apart is exact.
+
+        Parameters
+        ----------
+        X0 : array-like of shape (n_starts, 7) or (7,)
+        dt : float
+        n_steps : int
+        max_speed, max_angular_speed : float, default=None
+            Speed limits of each part; ``None``: twice the fastest
+            demonstrated.
+
+        Returns
+        -------
+        paths : ndarray of shape (n_starts, n_steps + 1, 7)
+        """
+        check_is_fitted(self)
+        X0 = np.atleast_2d(np.asarray(X0, dtype=float))
+        if X0.ndim != 2 or X0.shape[1] != 7:
+            raise ValueError(f"X0 must have 7 coordinates [p, q]; got shape {X0.shape}.")
+        if max_speed is None:
+            max_speed = default_max_speed(self.max_demo_speed_)
+        positions = self.position_estimator_.rollout(X0[:, :3], dt=dt, n_steps=n_steps,
+                                                     max_speed=max_speed)
+        orientations = self.orientation_estimator_.rollout(
+            X0[:, 3:], dt=dt, n_steps=n_steps, max_speed=max_angular_speed)
+        return np.concatenate([positions, orientations], axis=2)
+
+    def velocity_function(self, *, max_speed=None, max_angular_speed=None):
+        """A fast ``[p, q] -> [v, W]`` for one pose at a time (a control loop's step).
+
+        Parameters
+        ----------
+        max_speed, max_angular_speed : float, default=None
+            Limits of ``|v|`` and ``|W|``, each rescaling its own part
+            (which changes only the timing of that part); ``None``: no limit.
+
+        Returns
+        -------
+        twist : callable
+            ``twist(pose) -> [v, W]``, of shapes ``(7,)`` and ``(6,)``.
+        """
+        check_is_fitted(self)
+        position = self.position_estimator_
+        linear = (position.velocity_function(max_speed=max_speed)
+                  if hasattr(position, "velocity_function")
+                  else (lambda p: position.predict(p[None])[0]))
+        angular = self.orientation_estimator_.velocity_function(max_speed=max_angular_speed)
+
+        def twist(pose):
+            pose = np.asarray(pose, dtype=float)
+            return np.concatenate([linear(pose[:3]), angular(pose[3:])])
+
+        return twist

@@ -1,0 +1,74 @@
+"""Integration of an angular-velocity field on the unit quaternions (pure functions).
+
+A Runge-Kutta-Munthe-Kaas method of order 4: each step is one rotation
+``q_{k+1} = exp(Omega) * q_k`` of the previous orientation, with ``Omega``
+from the classical RK4 stages in the tangent space at ``q_k``, so the path
+never leaves the group: every point is a product of unit quaternions (its
+norm is 1 to rounding, without renormalisation and without drift).
+"""
+
+import numpy as np
+
+from ._quaternion import left_jacobian_inverse, quaternion_exp, quaternion_multiply
+
+__all__ = ["angular_speed_limited", "rkmk4_rollout"]
+
+
+def angular_speed_limited(W, max_speed):
+    """``W * min(1, max_speed / |W|)`` row by row (``inf``: no limit)."""
+    if max_speed == np.inf:
+        return W
+    speed = np.linalg.norm(W, axis=-1, keepdims=True)
+    return W * np.minimum(1.0, max_speed / np.maximum(speed, 1e-300))
+
+
+def rkmk4_rollout(angular_velocity, Q0, *, dt, n_steps, max_speed=np.inf):
+    """Orientation paths of ``qdot = W(q)`` (world frame), all starts at once.
+
+    With ``dexpinv(O, W) = J_l(O)^-1 W`` (the tangent velocity of
+    ``exp(O(t)) * q_k`` that turns with ``W``):
+
+    - ``k1 = W(q_k)``,
+    - ``k2 = dexpinv(h k1 / 2, W(exp(h k1 / 2) q_k))``,
+    - ``k3 = dexpinv(h k2 / 2, W(exp(h k2 / 2) q_k))``,
+    - ``k4 = dexpinv(h k3, W(exp(h k3) q_k))``,
+    - ``q_{k+1} = exp(h (k1 + 2 k2 + 2 k3 + k4) / 6) q_k``.
+
+    Parameters
+    ----------
+    angular_velocity : callable
+        Maps quaternions of shape (n_starts, 4) to world-frame angular
+        velocities of shape (n_starts, 3).
+    Q0 : ndarray of shape (n_starts, 4)
+        Unit quaternions.
+    dt : float
+    n_steps : int
+    max_speed : float, default=inf
+        Limit of ``|W|`` (rad per unit time): the field is rescaled by a
+        positive scalar, which keeps its orbits and changes only the timing.
+
+    Returns
+    -------
+    paths : ndarray of shape (n_starts, n_steps + 1, 4)
+    """
+    Q = np.array(Q0, dtype=float)
+    paths = np.empty((n_steps + 1,) + Q.shape)
+    paths[0] = Q
+
+    def field(q):
+        return angular_speed_limited(angular_velocity(q), max_speed)
+
+    def moved(omega, q):
+        return quaternion_multiply(quaternion_exp(omega), q)
+
+    def dexpinv(omega, W):
+        return np.einsum("nij,nj->ni", left_jacobian_inverse(omega), W)
+
+    for k in range(n_steps):
+        k1 = field(Q)
+        k2 = dexpinv(0.5 * dt * k1, field(moved(0.5 * dt * k1, Q)))
+        k3 = dexpinv(0.5 * dt * k2, field(moved(0.5 * dt * k2, Q)))
+        k4 = dexpinv(dt * k3, field(moved(dt * k3, Q)))
+        Q = moved(dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), Q)
+        paths[k + 1] = Q
+    return np.swapaxes(paths, 0, 1)
