@@ -22,7 +22,11 @@ from plyds_sklearn._core._demonstrations import (
     split_at_jumps,
     time_order_consistency,
 )
-from plyds_sklearn._core._targets import axis_sample_intervals, demonstration_warnings
+from plyds_sklearn._core._targets import (
+    axis_sample_intervals,
+    demonstration_warnings,
+    final_positions,
+)
 from plyds_sklearn.datasets import load_lasa
 from plyds_sklearn.exceptions import DemonstrationWarning
 
@@ -74,6 +78,29 @@ def test_groups_recover_each_demonstrations_time_order(sine):
     assert not in_order
     for label, demo in enumerate(demos):
         assert_allclose(shuffled[demo], np.flatnonzero(groups == label))
+
+
+@pytest.mark.parametrize("name", ["Angle", "GShape", "CShape"])
+def test_noisy_velocities_at_rest_keep_each_shuffled_demonstration_in_time_order(lasa, name):
+    # 0.5 (mm/s) of velocity noise, as on the simulated arm: a sample at rest
+    # (the start) has no velocity to chain it by and is a piece of its own;
+    # the pieces go in the order of the shortest joined path, so that the
+    # demonstration still ends where it ends (before: the resting start was
+    # put last, and the "auto" attractor moved 13 mm on Angle, 11 on GShape)
+    motion = lasa(name)
+    y = motion.target + np.random.default_rng(0).normal(scale=0.5, size=motion.target.shape)
+    shuffled = np.random.default_rng(2).permutation(len(y))
+    demos, _ = recover_demonstrations(motion.data[shuffled], y[shuffled],
+                                      motion.groups[shuffled])
+    for label, demo in enumerate(demos):
+        rows = shuffled[demo]
+        start, end = np.flatnonzero(motion.groups == label)[[0, -1]]
+        # the first and last tenth of the recovered order are the recording's
+        tenth = len(rows) // 10
+        assert np.all(rows[:tenth] < start + 2 * tenth), label
+        assert np.all(rows[-tenth:] > end - 2 * tenth), label
+    ends = final_positions(motion.data[shuffled], y[shuffled], demos)
+    assert np.linalg.norm(ends.mean(axis=0)) < 0.5  # mm: LASA ends at the origin
 
 
 def test_chains_follow_the_velocities():

@@ -23,13 +23,15 @@ With ``groups``, each group is one demonstration and only its time order is
 recovered (kept where it is the recording order already).
 """
 
+import itertools
+
 import numpy as np
 from scipy.spatial import cKDTree
 
 __all__ = ["canonical_demonstrations", "chain_in_time", "count_demonstrations",
            "covered_demonstrations",
            "demonstration_labels",
-           "interval_moments", "recover_demonstrations",
+           "interval_moments", "recover_demonstrations", "sequence_pieces",
            "split_at_jumps", "time_order_consistency"]
 
 # a new demonstration starts where consecutive positions jump by this many
@@ -328,6 +330,54 @@ def _join_chains(chains, X, velocities, typical):
             for sequence in _follow(after, before)]
 
 
+def sequence_pieces(pieces, X, *, max_exhaustive=7):
+    """The pieces of one demonstration in the order of the shortest joined path.
+
+    A demonstration that chains into several pieces (a sample at rest, such
+    as its first, has no velocity to link it by) is one path: the pieces go
+    in the order that makes the gaps from each piece's last sample to the
+    next one's first the shortest in sum. Up to ``max_exhaustive`` pieces
+    every order is tried; beyond, the nearest next piece is taken greedily
+    from each possible first one.
+
+    Parameters
+    ----------
+    pieces : list of ndarray of int
+        Rows of ``X``, each piece in time order.
+    X : ndarray of shape (n_samples, n_dims)
+
+    Returns
+    -------
+    pieces : list of ndarray of int
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.array([[3.0], [2.0], [1.0], [0.0]])
+    >>> [p.tolist() for p in sequence_pieces([np.array([1, 2, 3]), np.array([0])], X)]
+    [[0], [1, 2, 3]]
+    """
+    if len(pieces) < 2:
+        return list(pieces)
+    heads = X[[piece[0] for piece in pieces]]
+    tails = X[[piece[-1] for piece in pieces]]
+    gap = np.linalg.norm(tails[:, None, :] - heads[None, :, :], axis=2)
+    n = len(pieces)
+    if n <= max_exhaustive:
+        orders = itertools.permutations(range(n))
+    else:
+        def greedy(first):
+            order, left = [first], set(range(n)) - {first}
+            while left:
+                following = min(left, key=lambda j: (gap[order[-1], j], j))
+                order.append(following)
+                left.remove(following)
+            return tuple(order)
+        orders = (greedy(first) for first in range(n))
+    best = min(orders, key=lambda order: sum(gap[a, b] for a, b in zip(order, order[1:])))
+    return [pieces[k] for k in best]
+
+
 def interval_moments(X, velocities):
     """``(sum <dx_k, vbar_k>, sum |vbar_k|^2)`` over one demonstration's steps."""
     # the two sums of the least-squares time step: sum <dx_k, v_k> and sum |v_k|^2,
@@ -401,7 +451,7 @@ def recover_demonstrations(X, velocities, groups=None):
                 continue
             in_order = False
             pieces = chain_in_time(X[demo], velocities[demo])
-            demos[k] = demo[np.concatenate(pieces)]
+            demos[k] = demo[np.concatenate(sequence_pieces(pieces, X[demo]))]
         return demos, in_order
     demos = split_at_jumps(X, velocities)
     if time_order_consistency(X, velocities, demos) > _MIN_CONSISTENCY:
