@@ -60,20 +60,23 @@ def _build_parser():
         "simulate", help="run a fitted policy on a simulated Franka Panda (pybullet)"
     )
     simulate.add_argument(
-        "--motion", default=DEMO_MOTION,
-        help="a LASA motion (drawn on a vertical plane, 4 mm per mm) or a 3-D "
-             "manipulation task: prolonged_sine, root_parabola, pick_and_place "
+        "--motion", "--task", dest="motion", default=DEMO_MOTION,
+        help="a LASA motion (drawn on a vertical plane, 4 mm per mm), a 3-D "
+             "manipulation task: prolonged_sine, root_parabola, pick_and_place, or a "
+             "full-pose task (position and orientation): pouring, regrasp "
              f"(default: {DEMO_MOTION})")
     simulate.add_argument("--method", choices=sorted(_METHODS), default="plyds",
-                          help="estimator to fit (default: plyds)")
+                          help="estimator to fit (default: plyds); for a full-pose task, "
+                               "the position part of a PoseDSRegressor (its own default "
+                               "unless --method, --alpha or --beta is given)")
     simulate.add_argument("--alpha", type=_degree, default="auto",
                           help="PLYDS half-degree of the field (default: auto)")
     simulate.add_argument("--beta", type=_degree, default="auto",
                           help="PLYDS half-degree of the Lyapunov function "
                                "(default: auto)")
     simulate.add_argument("--n-demos", type=int, default=10,
-                          help="demonstrations generated for a manipulation task "
-                               "(default: 10)")
+                          help="demonstrations generated for a manipulation or "
+                               "full-pose task (default: 10)")
     simulate.add_argument("--n-train", type=int, default=None,
                           help="demonstrations used for training, the rest are held "
                                "out and run on the arm (default: about 60%%)")
@@ -192,29 +195,65 @@ def _make_estimator(args):
 def _load_motion(args):
     # (data, map to the arm, default n_steps of a rollout) or an error message
     from .datasets import (lasa_motion_names, load_lasa, make_manipulation_demos,
-                           manipulation_task_names)
+                           make_pose_demos, manipulation_task_names, pose_task_names)
     from .sim import TaskSpaceMap
 
-    if args.motion in manipulation_task_names():
+    generated = {**dict.fromkeys(manipulation_task_names(), make_manipulation_demos),
+                 **dict.fromkeys(pose_task_names(), make_pose_demos)}
+    if args.motion in generated:
         if args.n_demos < 2:
             return None, f"--n-demos must be at least 2; got {args.n_demos}"
-        data = make_manipulation_demos(args.motion, n_demos=args.n_demos,
-                                       random_state=args.seed)
+        data = generated[args.motion](args.motion, n_demos=args.n_demos,
+                                      random_state=args.seed)
         return (data, data.workspace_map, 4800), None  # 20 s at 240 Hz
     if args.motion in lasa_motion_names():
         return (load_lasa(args.motion), TaskSpaceMap.lasa(), 2880), None  # 12 s
-    names = lasa_motion_names() + manipulation_task_names()
+    names = lasa_motion_names() + manipulation_task_names() + pose_task_names()
     return None, f"unknown motion {args.motion!r}; valid names are: {', '.join(names)}"
+
+
+def _is_pose(data):
+    # a full-pose data set: positions and quaternions, twists
+    return data.data.shape[1] == 7
+
+
+def _make_pose_estimator(args):
+    from .orientation import PoseDSRegressor
+
+    default = args.method == "plyds" and args.alpha == "auto" and args.beta == "auto"
+    return PoseDSRegressor(position=None if default else _make_estimator(args))
+
+
+def _start(data, i):
+    # the start of held-out demonstration i: a position, or a pose [p, q]
+    demo = data.demos[i]
+    return np.concatenate([demo.pos[0], demo.quat[0]]) if _is_pose(data) else demo.pos[0]
+
+
+def _print_test_mse(data, train, model, out):
+    from .metrics import paper_mse
+
+    truth, predicted = data.target[~train], model.predict(data.data[~train])
+    if not _is_pose(data):
+        print(f"test velocity MSE  {paper_mse(truth, predicted):.3f} (mm/s)^2", file=out)
+        return
+    print(f"test velocity MSE  {paper_mse(truth[:, :3], predicted[:, :3]):.3f} (mm/s)^2 "
+          f"linear, {paper_mse(truth[:, 3:], predicted[:, 3:]):.5f} (rad/s)^2 angular",
+          file=out)
 
 
 def _run_simulate(args, out=None):
     import pickle
 
+    from .datasets import pose_task_names
     from .exceptions import CertificateError
-    from .metrics import paper_mse
     from .sim import PandaArm, Push, run_policy
 
     out = sys.stdout if out is None else out
+    if args.obstacle is not None and args.motion in pose_task_names():
+        print(f"plyds: --obstacle is not supported for the full-pose task {args.motion}",
+              file=sys.stderr)
+        return 2
     loaded, error = _load_motion(args)
     if error:
         print(f"plyds: {error}", file=sys.stderr)
@@ -232,6 +271,7 @@ def _run_simulate(args, out=None):
               file=sys.stderr)
         return 2
     train = data.groups < n_train
+    pose = _is_pose(data)
     obstacle, error = _obstacle(args, data.data.shape[1])
     if error:
         print(f"plyds: {error}", file=sys.stderr)
@@ -241,10 +281,11 @@ def _run_simulate(args, out=None):
             model = pickle.load(file)
         print(f"loaded {type(model).__name__} from {args.model}", file=out)
     else:
-        model = _make_estimator(args)
+        model = _make_pose_estimator(args) if pose else _make_estimator(args)
+        fit_options = {"groups": data.groups[train]} if pose else {}
         start = perf_counter()
         try:
-            model.fit(data.data[train], data.target[train])
+            model.fit(data.data[train], data.target[train], **fit_options)
         except CertificateError as exc:
             print(f"plyds: {exc}", file=sys.stderr)
             return 1
@@ -253,9 +294,7 @@ def _run_simulate(args, out=None):
     if args.save_model:
         with open(args.save_model, "wb") as file:
             pickle.dump(model, file)
-    print(f"test velocity MSE  "
-          f"{paper_mse(data.target[~train], model.predict(data.data[~train])):.3f} "
-          "(mm/s)^2", file=out)
+    _print_test_mse(data, train, model, out)
 
     policy = model
     if obstacle is not None:
@@ -273,9 +312,11 @@ def _run_simulate(args, out=None):
     # LASA plane (whose first axis is y)
     pushes = [Push(time=1.5, displacement=(0.0, 0.08, 0.0))] if args.push else []
     rollouts = []
+    # what "reached" means: 1 cm, and for a pose also run_policy's 2 degrees
+    tolerance = "1 cm and 2 degrees" if pose else "1 cm"
     with PandaArm() as arm:
         for i in range(n_train, n_demos):
-            result = run_policy(policy, data.demos[i].pos[0], arm=arm, task_map=task_map,
+            result = run_policy(policy, _start(data, i), arm=arm, task_map=task_map,
                                 n_steps=n_steps, pushes=pushes)
             rollouts.append(result)
             status = "reached" if result.reached else "NOT reached"
@@ -284,20 +325,36 @@ def _run_simulate(args, out=None):
             if obstacle is not None:
                 clearance = obstacle.barrier(result.policy_position).min()
                 extra += f", closest to the obstacle's surface {clearance:.2f} mm"
-            print(f"demo {i}: final error {1e3 * result.final_error:.2f} mm ({status} "
-                  f"1 cm at {result.reach_time:.2f} s{extra})", file=out)
+            angle = f", {result.final_angle_error:.2f} degrees" if pose else ""
+            print(f"demo {i}: final error {1e3 * result.final_error:.2f} mm{angle} "
+                  f"({status} {tolerance} at {result.reach_time:.2f} s{extra})", file=out)
         if args.frames:
             _write_frames(arm, rollouts[0], args.frames, out)
     reached = sum(r.reached for r in rollouts)
-    print(f"arm reached the target (1 cm) in {reached} of {len(rollouts)} rollouts",
-          file=out)
+    print(f"arm reached the target ({tolerance}) in {reached} of {len(rollouts)} "
+          "rollouts", file=out)
     if not args.no_plot:
         from .plotting import plot_arm_paths
 
-        ax = plot_arm_paths(rollouts, [d.pos for d in data.demos],
-                            title=f"{args.motion}: {type(model).__name__} on the Panda")
+        demos = [d.pos for d in data.demos]
+        title = f"{args.motion}: {type(model).__name__} on the Panda"
+        if pose:
+            # the plot draws the target at the origin: positions relative to it
+            rollouts, demos = _relative_to_target(rollouts, demos, task_map)
+            title += " (positions)"
+        ax = plot_arm_paths(rollouts, demos, title=title)
         _save_plot(ax, args.out, out)
     return 0 if reached == len(rollouts) else 1
+
+
+def _relative_to_target(rollouts, demos, task_map):
+    # pose rollouts and demonstrations (mm in the base frame) moved so that the
+    # target is the origin
+    from dataclasses import replace
+
+    target = task_map.to_policy(rollouts[0].target)[0]
+    return ([replace(r, policy_position=r.policy_position - target) for r in rollouts],
+            [d - target for d in demos])
 
 
 def _obstacle(args, n_dims):

@@ -1,5 +1,10 @@
 """Robot simulation: run fitted policies on a simulated Franka Panda arm.
 
+Position policies drive the end effector with the gripper held down;
+full-pose policies (position and unit quaternion in, linear and world-frame
+angular velocity out, :mod:`plyds_sklearn.orientation`) drive its
+orientation too.
+
 Needs pybullet (``pip install 'plyds-sklearn[sim]'``). This module imports
 without it; creating a :class:`PandaArm` raises an ImportError naming the
 extra.

@@ -2,8 +2,9 @@
 
 The arm comes from ``pybullet_data`` (its URDF and meshes ship in the
 pybullet wheel). The end effector is the point between the fingertips
-(``panda_grasptarget``), kept pointing down. Each instance owns its own
-physics client, so several arms (and parallel jobs) never share state.
+(``panda_grasptarget``): kept pointing down for position tasks, or turned
+at a commanded angular velocity for full-pose ones. Each instance owns its
+own physics client, so several arms (and parallel jobs) never share state.
 """
 
 import numpy as np
@@ -34,15 +35,17 @@ class PandaArm:
     Joints are driven by PyBullet's velocity motors, with gravity, at
     ``1 / dt`` Hz. :meth:`step` turns a task-space velocity of the end
     effector into joint velocities (:func:`joint_velocity_command`: damped
-    least squares, orientation held, null-space posture, joint position and
-    speed limits from the URDF) and advances the physics by one step.
+    least squares, null-space posture, joint position and speed limits from
+    the URDF) and advances the physics by one step. The gripper is held
+    pointing down unless an angular velocity is commanded too.
 
     Parameters
     ----------
     dt : float, default=1/240
         Time step (s) of the physics and of the control.
     orientation_gain : float, default=5.0
-        Gain (1/s) of the correction that keeps the gripper pointing down.
+        Gain (1/s) of the correction that keeps the gripper pointing down
+        when :meth:`step` is given no angular velocity.
     damping : float, default=0.02
         Damping of the least squares near singularities.
     null_gain : float, default=1.0
@@ -203,6 +206,20 @@ class PandaArm:
                                      physicsClientId=self._client)
         return np.asarray(state[6])
 
+    def end_effector_angular_velocity(self):
+        """Angular velocity of the end effector.
+
+        Returns
+        -------
+        angular_velocity : ndarray of shape (3,)
+            World frame, rad/s: the orientation ``q`` turns as
+            ``q(t + dt) ~ exp(W dt) * q(t)``.
+        """
+        state = self._p.getLinkState(self._robot, _EE_LINK, computeLinkVelocity=1,
+                                     computeForwardKinematics=1,
+                                     physicsClientId=self._client)
+        return np.asarray(state[7])
+
     def end_effector_orientation(self):
         """Orientation of the end effector.
 
@@ -240,22 +257,30 @@ class PandaArm:
             physicsClientId=self._client,
         )
 
-    def move_to(self, position, *, max_error=1e-5, max_iter=100):
-        """Place the end effector at ``position`` (gripper down) by inverse kinematics.
+    def move_to(self, position, orientation=None, *, max_error=1e-5, max_iter=100,
+                max_angle_error=1e-3):
+        """Place the end effector at ``position`` (and ``orientation``) by inverse kinematics.
 
         The joints are set directly (no physics): PyBullet's IK from the rest
         posture gives a first guess, which Gauss-Newton steps on the position
         and orientation errors (with the controller's damped least squares
-        and joint limits) refine until the position error is below ``max_error``.
+        and joint limits) refine until the position error is below
+        ``max_error`` and the orientation error below ``max_angle_error``.
 
         Parameters
         ----------
         position : array-like of shape (3,)
             Target position (m) in the world frame.
+        orientation : array-like of shape (4,), default=None
+            Target orientation, a unit quaternion ``(x, y, z, w)`` in the
+            world frame (``q`` and ``-q`` are the same); ``None`` is the
+            gripper pointing down (:attr:`down_orientation_`).
         max_error : float, default=1e-5
             Accepted position error (m).
         max_iter : int, default=100
             Refinement steps before giving up.
+        max_angle_error : float, default=1e-3
+            Accepted orientation error (rad).
 
         Returns
         -------
@@ -265,16 +290,27 @@ class PandaArm:
         Raises
         ------
         ValueError
-            If the position cannot be reached within ``max_error`` with the gripper
-            down (outside the arm's workspace).
+            If the pose cannot be reached within ``max_error`` and
+            ``max_angle_error`` (outside the arm's workspace, or an
+            orientation the wrist cannot take there), or ``orientation`` is
+            not a unit quaternion.
         """
         position = np.asarray(position, dtype=float)
         if position.shape != (3,) or not np.all(np.isfinite(position)):
             raise ValueError(f"position must be 3 finite coordinates; got {position!r}.")
+        if orientation is None:
+            desired = self.down_orientation_
+        else:
+            desired = np.asarray(orientation, dtype=float)
+            if (desired.shape != (4,) or not np.all(np.isfinite(desired))
+                    or abs(np.linalg.norm(desired) - 1.0) > 1e-6):
+                raise ValueError("orientation must be a unit quaternion (x, y, z, w); "
+                                 f"got {orientation!r}.")
+            desired = desired / np.linalg.norm(desired)
         self.reset_joints(_REST_POSTURE)
         n_fingers = len(_FINGER_JOINTS)
         guess = self._p.calculateInverseKinematics(
-            self._robot, _EE_LINK, position.tolist(), self.down_orientation_.tolist(),
+            self._robot, _EE_LINK, position.tolist(), desired.tolist(),
             lowerLimits=list(self.lower_limits_) + [0.0] * n_fingers,
             upperLimits=list(self.upper_limits_) + [_FINGER_TRAVEL] * n_fingers,
             jointRanges=list(self.upper_limits_ - self.lower_limits_)
@@ -284,14 +320,15 @@ class PandaArm:
         )
         q = np.clip(np.asarray(guess[:_N_ARM_JOINTS]), self.lower_limits_, self.upper_limits_)
         unlimited = np.full(_N_ARM_JOINTS, np.inf)
-        error = np.inf
+        error = angle = np.inf
         for _ in range(max_iter):
             self.reset_joints(q)
             offset = position - self.end_effector_position()
             error = float(np.linalg.norm(offset))
             twist = np.concatenate([offset, orientation_error(
-                self.end_effector_orientation(), self.down_orientation_)])
-            if error < max_error and np.linalg.norm(twist[3:]) < 1e-3:
+                self.end_effector_orientation(), desired)])
+            angle = float(np.linalg.norm(twist[3:]))
+            if error < max_error and angle < max_angle_error:
                 return error
             q = q + joint_velocity_command(
                 self._jacobian(q), twist, q, lower=self.lower_limits_,
@@ -299,10 +336,17 @@ class PandaArm:
                 damping=1e-3, null_gain=0.1, limit_margin=0.0,
             )
             q = np.clip(q, self.lower_limits_, self.upper_limits_)
+        if orientation is None:
+            raise ValueError(
+                f"the arm cannot reach {position.round(4).tolist()} m with the gripper "
+                f"down (position error {error:.3g} m after {max_iter} steps): outside "
+                "its workspace."
+            )
         raise ValueError(
-            f"the arm cannot reach {position.round(4).tolist()} m with the gripper "
-            f"down (position error {error:.3g} m after {max_iter} steps): outside "
-            "its workspace."
+            f"the arm cannot reach {position.round(4).tolist()} m with orientation "
+            f"{desired.round(4).tolist()} (position error {error:.3g} m, orientation "
+            f"error {np.degrees(angle):.3g} degrees after {max_iter} steps): outside "
+            "its workspace, or beyond the wrist's joint limits there."
         )
 
     def render(self, *, width=320, height=240, target=(0.5, 0.0, 0.3), distance=1.4,
@@ -349,14 +393,18 @@ class PandaArm:
         return np.vstack([np.asarray(linear)[:, :_N_ARM_JOINTS],
                           np.asarray(angular)[:, :_N_ARM_JOINTS]])
 
-    def step(self, velocity):
+    def step(self, velocity, angular_velocity=None):
         """Drive the end effector at ``velocity`` for one time step.
 
         Parameters
         ----------
         velocity : array-like of shape (3,)
-            Commanded linear velocity (m/s) of the end effector; the
-            orientation is held gripper-down.
+            Commanded linear velocity (m/s) of the end effector.
+        angular_velocity : array-like of shape (3,), default=None
+            Commanded angular velocity (rad/s, world frame), the twist's
+            angular part as is. ``None`` holds the gripper pointing down (the
+            angular part is ``orientation_gain`` times the orientation error
+            to :attr:`down_orientation_`).
 
         Returns
         -------
@@ -365,9 +413,15 @@ class PandaArm:
             limits.
         """
         q = self.joint_positions()
-        angular = self.orientation_gain * orientation_error(
-            self.end_effector_orientation(), self.down_orientation_
-        )
+        if angular_velocity is None:
+            angular = self.orientation_gain * orientation_error(
+                self.end_effector_orientation(), self.down_orientation_
+            )
+        else:
+            angular = np.asarray(angular_velocity, dtype=float)
+            if angular.shape != (3,):
+                raise ValueError("angular_velocity must have 3 components (rad/s); got "
+                                 f"shape {angular.shape}.")
         twist = np.concatenate([np.asarray(velocity, dtype=float), angular])
         qdot = joint_velocity_command(
             self._jacobian(q), twist, q, lower=self.lower_limits_,
