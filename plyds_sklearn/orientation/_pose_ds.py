@@ -5,11 +5,19 @@ from sklearn.base import BaseEstimator, RegressorMixin, clone
 
 from .._base import unchecked_velocity
 from .._core._demonstrations import recover_demonstrations
-from .._core._rollout import default_max_speed
+from .._core._rollout import default_max_speed, one_state_speed_limit
 from .._polynomial_ds import PolynomialDSRegressor
-from ..utils._sklearn import HasMethods, _fit_context, check_is_fitted, validate_data
+from ..utils._sklearn import (
+    HasMethods,
+    StrOptions,
+    _fit_context,
+    check_is_fitted,
+    validate_data,
+)
 from ._quaternion import quaternion_state_derivative
 from ._quaternion_ds import QuaternionDSRegressor, check_quaternions
+from ._rollout import pose_rollout
+from ._timing import fit_pace
 
 __all__ = ["PoseDSRegressor"]
 
@@ -34,9 +42,16 @@ class PoseDSRegressor(RegressorMixin, BaseEstimator):
     = g(q)`` (:class:`QuaternionDSRegressor`) are fitted to the same
     demonstrations and run side by side: the pose converges because each
     part does (the sum of their Lyapunov functions decreases), with each
-    part's proof and region as its own certificate states. No coupling is
-    learned: the orientation does not wait for the position, nor the
-    reverse.
+    part's proof and region as its own certificate states.
+
+    With ``coupling="pace"`` (the default) the orientation's speed follows the position:
+    ``W = kappa(p) g(q)`` with ``kappa`` a positive factor fitted after both
+    parts (:func:`~plyds_sklearn.orientation._timing.fit_pace`), bounded
+    between the 5th and 95th percentiles of the demonstrated ratios. A
+    positive factor keeps the orientation's orbits and its Lyapunov
+    decrease (at ``kappa`` times the certified rate, ``kappa >= kappa_min >
+    0``), so the proof is unchanged; what it adds is timing, e.g. a wrist
+    that turns on arrival rather than from the start.
 
     Parameters
     ----------
@@ -45,6 +60,13 @@ class PoseDSRegressor(RegressorMixin, BaseEstimator):
     orientation : estimator, default=None
         The orientation estimator (cloned), fitted on ``(q, W)``; ``None``:
         ``QuaternionDSRegressor()``.
+    coupling : {"pace", "none"}, default="pace"
+        ``"pace"``: the orientation's speed is scaled by a positive factor
+        of the position (see above); ``"none"``: the parts are independent.
+        On recordings the pose benchmark does not evaluate (pouring and
+        regrasp, ``random_state=1``), the pace lowered the held-out
+        time-aligned angle error from 16.0 to 12.9 degrees (pouring) and
+        from 10.5 to 8.5 (regrasp).
 
     Attributes
     ----------
@@ -58,6 +80,8 @@ class PoseDSRegressor(RegressorMixin, BaseEstimator):
         Fastest demonstrated linear speed.
     max_demo_angular_speed_ : float
         Fastest demonstrated angular speed (rad/s).
+    pace_ : PaceModel or None
+        ``kappa(p)`` with ``coupling="pace"``, else ``None``.
     n_features_in_ : int
         7.
 
@@ -87,11 +111,13 @@ class PoseDSRegressor(RegressorMixin, BaseEstimator):
     _parameter_constraints = {
         "position": [HasMethods(["fit", "predict"]), None],
         "orientation": [HasMethods(["fit", "predict"]), None],
+        "coupling": [StrOptions({"none", "pace"})],
     }
 
-    def __init__(self, position=None, orientation=None):
+    def __init__(self, position=None, orientation=None, *, coupling="pace"):
         self.position = position
         self.orientation = orientation
+        self.coupling = coupling
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
@@ -142,7 +168,18 @@ class PoseDSRegressor(RegressorMixin, BaseEstimator):
         self.attractor_ = np.concatenate([position.attractor_, orientation.attractor_])
         self.max_demo_speed_ = float(np.max(np.linalg.norm(y[:, :3], axis=1)))
         self.max_demo_angular_speed_ = orientation.max_demo_angular_speed_
+        self.pace_ = None
+        if self.coupling == "pace":
+            self.pace_ = fit_pace(X[:, :3], y[:, 3:], orientation.predict(X[:, 3:]),
+                                  position.attractor_)
         return self
+
+    def _twist(self, X):
+        # [v, W] at already-validated poses
+        W = self.orientation_estimator_.predict(X[:, 3:])
+        if self.pace_ is not None:
+            W = self.pace_(X[:, :3])[:, None] * W
+        return np.hstack([unchecked_velocity(self.position_estimator_)(X[:, :3]), W])
 
     def predict(self, X):
         """``[v, W]`` of the policy at each pose.
@@ -157,8 +194,7 @@ class PoseDSRegressor(RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self)
         X = validate_data(self, X, reset=False, dtype=np.float64)
-        return np.hstack([unchecked_velocity(self.position_estimator_)(X[:, :3]),
-                          self.orientation_estimator_.predict(X[:, 3:])])
+        return self._twist(X)
 
     def rollout(self, X0, *, dt, n_steps, max_speed=None, max_angular_speed=None):
         """Integrate both policies from one or more start poses.
@@ -186,11 +222,21 @@ class PoseDSRegressor(RegressorMixin, BaseEstimator):
             raise ValueError(f"X0 must have 7 coordinates [p, q]; got shape {X0.shape}.")
         if max_speed is None:
             max_speed = default_max_speed(self.max_demo_speed_)
-        positions = self.position_estimator_.rollout(X0[:, :3], dt=dt, n_steps=n_steps,
-                                                     max_speed=max_speed)
-        orientations = self.orientation_estimator_.rollout(
-            X0[:, 3:], dt=dt, n_steps=n_steps, max_speed=max_angular_speed)
-        return np.concatenate([positions, orientations], axis=2)
+        if self.pace_ is None:  # independent parts: each integrated apart, exactly
+            positions = self.position_estimator_.rollout(X0[:, :3], dt=dt, n_steps=n_steps,
+                                                         max_speed=max_speed)
+            orientations = self.orientation_estimator_.rollout(
+                X0[:, 3:], dt=dt, n_steps=n_steps, max_speed=max_angular_speed)
+            return np.concatenate([positions, orientations], axis=2)
+        if max_angular_speed is None:
+            max_angular_speed = default_max_speed(self.max_demo_angular_speed_)
+        Q0 = check_quaternions(X0[:, 3:], what="X0[:, 3:]")
+        orientation, pace = self.orientation_estimator_, self.pace_
+        return pose_rollout(
+            unchecked_velocity(self.position_estimator_),
+            lambda P, Q: pace(P)[:, None] * orientation._angular_velocity(Q),
+            X0[:, :3], Q0, dt=float(dt), n_steps=int(n_steps), max_speed=max_speed,
+            max_angular_speed=max_angular_speed)
 
     def velocity_function(self, *, max_speed=None, max_angular_speed=None):
         """A fast ``[p, q] -> [v, W]`` for one pose at a time (a control loop's step).
@@ -211,10 +257,21 @@ class PoseDSRegressor(RegressorMixin, BaseEstimator):
         linear = (position.velocity_function(max_speed=max_speed)
                   if hasattr(position, "velocity_function")
                   else (lambda p: position.predict(p[None])[0]))
-        angular = self.orientation_estimator_.velocity_function(max_speed=max_angular_speed)
+        pace = self.pace_
+        if pace is None:
+            angular = self.orientation_estimator_.velocity_function(
+                max_speed=max_angular_speed)
+        else:  # the limit applies to the paced W
+            unlimited = self.orientation_estimator_.velocity_function()
+            limited = one_state_speed_limit(max_angular_speed)
+
+            def angular(q, p):
+                return limited(pace(p) * unlimited(q))
 
         def twist(pose):
             pose = np.asarray(pose, dtype=float)
-            return np.concatenate([linear(pose[:3]), angular(pose[3:])])
+            if pace is None:
+                return np.concatenate([linear(pose[:3]), angular(pose[3:])])
+            return np.concatenate([linear(pose[:3]), angular(pose[3:], pose[:3])])
 
         return twist

@@ -47,7 +47,7 @@ def data():
 @pytest.fixture(scope="module")
 def model(data):
     _, X, Y, groups = data
-    return PoseDSRegressor(**FAST).fit(X, Y, groups=groups)
+    return PoseDSRegressor(**FAST, coupling="none").fit(X, Y, groups=groups)
 
 
 def test_both_parts_are_certified_and_aim_at_the_demonstrations_end(model):
@@ -100,3 +100,31 @@ def test_bad_shapes_are_named(data):
         PoseDSRegressor(**FAST).fit(X[:, :6], Y)
     with pytest.raises(ValueError, match="unit quaternions"):
         PoseDSRegressor(**FAST).fit(np.hstack([X[:, :3], 2 * X[:, 3:]]), Y)
+
+
+def test_pace_coupling_keeps_the_proof_and_times_the_orientation(data):
+    demos, X, Y, groups = data
+    paced = PoseDSRegressor(**FAST, coupling="pace").fit(X, Y, groups=groups)
+    low, high = paced.pace_.bounds
+    assert 0.0 < low <= high
+    # the factor is positive and bounded everywhere, far from the data too
+    far = np.random.default_rng(0).uniform(-1e4, 1e4, size=(1000, 3))
+    factor = paced.pace_(far)
+    assert np.all((factor >= low * (1 - 1e-12)) & (factor <= high * (1 + 1e-12)))
+    # W is the factor times the certified orientation field
+    Xt = demos[1][0][::25]
+    assert_allclose(paced.predict(Xt)[:, 3:],
+                    paced.pace_(Xt[:, :3])[:, None]
+                    * paced.orientation_estimator_.predict(Xt[:, 3:]), rtol=1e-12)
+    step = paced.velocity_function()
+    assert_allclose(np.array([step(x) for x in Xt]), paced.predict(Xt), rtol=1e-10,
+                    atol=1e-12)
+    # the joint rollout reaches the pose and stays on the unit quaternions
+    start = demos[1][0][0]
+    path = paced.rollout(start, dt=demos[1][2], n_steps=3 * len(demos[1][0]))[0]
+    assert np.max(np.abs(np.linalg.norm(path[:, 3:], axis=1) - 1.0)) < 1e-12
+    assert np.linalg.norm(path[-1, :3] - paced.attractor_[:3]) < 1.0
+    assert np.degrees(geodesic_angle(path[-1, 3:], paced.attractor_[3:])) < 1.0
+    # the orientation's Lyapunov function decreases along it
+    V = paced.orientation_estimator_.lyapunov_value(path[::10, 3:])
+    assert np.all(np.diff(V) <= 1e-12 * V[0])
