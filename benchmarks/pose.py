@@ -21,8 +21,10 @@ Methods (:func:`make_methods`), each a :class:`~plyds_sklearn.orientation.PoseDS
 - ``PLYDS-uncoupled``: the same with ``coupling="none"`` (independent parts);
 - ``PLYDS-log``: the defaults with the orientation in the log chart;
 - ``LPV-DS``: LPV-DS for the position and in the log chart for the
-  orientation (the tangent-space construction of Quaternion-DS);
-- ``SEDS``: the same with SEDS.
+  orientation, the parts independent (``coupling="none"``): the tangent-space
+  construction of Quaternion-DS, the reference of the ratios;
+- ``LPV-DS-pace``: the same with the package's pace coupling;
+- ``SEDS``: as ``LPV-DS``, with SEDS.
 
 Metrics per (task, method), on the held-out demonstrations:
 
@@ -65,7 +67,7 @@ from plyds_sklearn.orientation import PoseDSRegressor, QuaternionDSRegressor, ge
 from ._provenance import provenance, strip_header, table_header
 
 N_DEMOS = 12
-METHODS = ["PLYDS", "PLYDS-uncoupled", "PLYDS-log", "LPV-DS", "SEDS"]
+METHODS = ["PLYDS", "PLYDS-uncoupled", "PLYDS-log", "LPV-DS", "LPV-DS-pace", "SEDS"]
 QUICK_METHODS = ["PLYDS", "LPV-DS"]
 REFERENCE = "LPV-DS"
 METRICS = ["velocity_mse", "angular_mse", "rdtw", "angle", "angle_dtw", "final_mm",
@@ -85,9 +87,11 @@ def make_methods():
         "PLYDS-uncoupled": PoseDSRegressor(coupling="none"),
         "PLYDS-log": PoseDSRegressor(orientation=QuaternionDSRegressor(chart="log")),
         "LPV-DS": PoseDSRegressor(LPVDSRegressor(random_state=0),
-                                  tangent(LPVDSRegressor(random_state=0))),
+                                  tangent(LPVDSRegressor(random_state=0)), coupling="none"),
+        "LPV-DS-pace": PoseDSRegressor(LPVDSRegressor(random_state=0),
+                                       tangent(LPVDSRegressor(random_state=0))),
         "SEDS": PoseDSRegressor(SEDSRegressor(random_state=0),
-                                tangent(SEDSRegressor(random_state=0))),
+                                tangent(SEDSRegressor(random_state=0)), coupling="none"),
     }
 
 

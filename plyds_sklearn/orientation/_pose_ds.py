@@ -15,7 +15,7 @@ from ..utils._sklearn import (
     validate_data,
 )
 from ._quaternion import quaternion_state_derivative
-from ._quaternion_ds import QuaternionDSRegressor, check_quaternions
+from ._quaternion_ds import MultiOutputMixin, QuaternionDSRegressor, check_quaternions
 from ._rollout import pose_rollout
 from ._timing import fit_pace
 
@@ -33,7 +33,7 @@ def _demonstration_labels(X, Y, groups):
     return labels
 
 
-class PoseDSRegressor(RegressorMixin, BaseEstimator):
+class PoseDSRegressor(MultiOutputMixin, RegressorMixin, BaseEstimator):
     """A full-pose policy: a certified position field and a certified orientation field.
 
     The state is ``[p, q]`` (position, unit quaternion ``(x, y, z, w)``) and
@@ -118,12 +118,6 @@ class PoseDSRegressor(RegressorMixin, BaseEstimator):
         self.position = position
         self.orientation = orientation
         self.coupling = coupling
-
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.target_tags.multi_output = True
-        tags.target_tags.single_output = False
-        return tags
 
     @_fit_context(prefer_skip_nested_validation=False)
     def fit(self, X, y, sample_weight=None, groups=None):

@@ -22,7 +22,7 @@ from ._quaternion import average_orientation, quaternion_state_derivative
 from ._region import chart_region_angle
 from ._rollout import rkmk4_rollout
 
-__all__ = ["QuaternionDSRegressor", "check_quaternions"]
+__all__ = ["MultiOutputMixin", "QuaternionDSRegressor", "check_quaternions"]
 
 # how far from unit norm an input quaternion may be before it is refused
 # rather than normalised (float32 recordings are ~1e-7 off)
@@ -67,7 +67,17 @@ def _fit_keywords(estimator, sample_weight, groups):
     return {key: value for key, value in keywords.items() if key in accepted}
 
 
-class QuaternionDSRegressor(RegressorMixin, BaseEstimator):
+class MultiOutputMixin:
+    """The tags of an estimator whose targets have several columns (W, or [v, W])."""
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = False
+        return tags
+
+
+class QuaternionDSRegressor(MultiOutputMixin, RegressorMixin, BaseEstimator):
     """An orientation policy ``W = f(q)`` proved to converge to a target orientation.
 
     Orientations are unit quaternions ``q = (x, y, z, w)`` (scalar last, as
@@ -166,12 +176,6 @@ class QuaternionDSRegressor(RegressorMixin, BaseEstimator):
         self.estimator = estimator
         self.attractor = attractor
         self.chart = chart
-
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.target_tags.multi_output = True
-        tags.target_tags.single_output = False
-        return tags
 
     @_fit_context(prefer_skip_nested_validation=False)
     def fit(self, X, y, sample_weight=None, groups=None):
