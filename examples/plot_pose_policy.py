@@ -1,6 +1,6 @@
 """
 A full-pose policy: pouring with a wrist rotation, certified and run on the arm
-==============================================================================
+===============================================================================
 
 A pouring motion is a pose: the cup is carried sideways and tilted by about
 100 degrees on arrival. :class:`~plyds_sklearn.orientation.PoseDSRegressor`
