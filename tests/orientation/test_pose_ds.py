@@ -13,7 +13,7 @@ from plyds_sklearn.datasets import load_lasa
 from plyds_sklearn.metrics import reproduction_errors
 from plyds_sklearn.orientation import PoseDSRegressor, QuaternionDSRegressor, geodesic_angle
 
-from conftest import TARGET, lasa_orientations
+from orientation_data import TARGET, lasa_orientations
 
 TRAIN, TEST = [0, 2, 4, 6], [1, 3, 5]
 FAST = dict(position=PolynomialDSRegressor(),

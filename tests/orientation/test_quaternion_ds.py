@@ -19,9 +19,15 @@ from plyds_sklearn.metrics import make_rollout_scorer, reproduction_errors
 from plyds_sklearn.orientation import QuaternionDSRegressor, geodesic_angle, quaternion_exp
 from plyds_sklearn.orientation._charts import chart_coordinates, chart_velocities
 
-from conftest import TARGET, lasa_orientations, stack
+from orientation_data import TARGET, lasa_orientations, stack
 
 TRAIN, TEST = [0, 2, 4, 6], [1, 3, 5]
+
+
+@pytest.fixture(scope="module")
+def sine_orientations():
+    return lasa_orientations("Sine")
+
 FAST = PolynomialDSRegressor(alpha=2)
 
 

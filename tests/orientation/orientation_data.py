@@ -1,7 +1,10 @@
-"""Orientation demonstrations with a known geometry, made without a simulator."""
+"""Orientation demonstrations with a known geometry, made without a simulator.
+
+A module of its own, not ``conftest``: the tests one folder up import their
+helpers from their own ``conftest`` by that name.
+"""
 
 import numpy as np
-import pytest
 from scipy.spatial.transform import Rotation
 
 from plyds_sklearn.datasets import load_lasa
@@ -38,8 +41,3 @@ def stack(demos, indices):
     W = np.vstack([demos[i][1] for i in indices])
     groups = np.concatenate([np.full(len(demos[i][0]), i) for i in indices])
     return Q, W, groups
-
-
-@pytest.fixture(scope="session")
-def sine_orientations():
-    return lasa_orientations("Sine")
