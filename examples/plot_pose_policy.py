@@ -64,7 +64,7 @@ if data is not None:
               f"mm and {np.degrees(geodesic_angle(path[-1, 3:], policy.attractor_[3:])):.2f}"
               " degrees from the target")
     random_starts = Rotation.random(200, random_state=0).as_quat()
-    far = policy.orientation_estimator_.rollout(random_starts, dt=0.05, n_steps=1200)
+    far = policy.orientation_estimator_.rollout(random_starts, dt=0.1, n_steps=600)
     final = np.degrees(geodesic_angle(far[:, -1], policy.attractor_[3:]))
     print(f"random orientations within 1 degree after 60 s: {np.sum(final < 1.0)} of 200")
 

@@ -88,7 +88,8 @@ class PoseDSRegressor(MultiOutputMixin, RegressorMixin, BaseEstimator):
     Examples
     --------
     >>> import numpy as np
-    >>> from plyds_sklearn.orientation import PoseDSRegressor, quaternion_exp
+    >>> from plyds_sklearn.orientation import PoseDSRegressor, QuaternionDSRegressor
+    >>> from plyds_sklearn.orientation import quaternion_exp
     >>> from plyds_sklearn.orientation import angular_velocities
     >>> t = np.linspace(0.0, 1.0, 200)[:, None]
     >>> s = 1.0 - (10 * t**3 - 15 * t**4 + 6 * t**5)
@@ -100,7 +101,10 @@ class PoseDSRegressor(MultiOutputMixin, RegressorMixin, BaseEstimator):
     ...                   np.hstack([np.gradient(s * start, 1 / 199, axis=0),
     ...                              angular_velocities(q, 1 / 199)])))
     >>> X, Y = (np.vstack(part) for part in zip(*demos))
-    >>> model = PoseDSRegressor().fit(X, Y, groups=np.repeat([0, 1], 200))
+    >>> from plyds_sklearn import PolynomialDSRegressor
+    >>> model = PoseDSRegressor(PolynomialDSRegressor(alpha=2),
+    ...                         QuaternionDSRegressor(PolynomialDSRegressor(alpha=2)))
+    >>> model = model.fit(X, Y, groups=np.repeat([0, 1], 200))
     >>> model.predict(X[:2]).shape, model.attractor_.round(3).tolist()
     ((2, 6), [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
     """

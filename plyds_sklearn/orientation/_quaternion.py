@@ -47,8 +47,8 @@ def quaternion_multiply(p, q):
     --------
     >>> import numpy as np
     >>> half = np.sqrt(0.5)
-    >>> quaternion_multiply([0, 0, half, half], [0, 0, half, half]).round(6)  # 2 x 90 deg
-    array([0., 0., 1., 0.])
+    >>> quaternion_multiply([0, 0, half, half], [0, 0, half, half]).round(6).tolist()  # 2 x 90 deg
+    [0.0, 0.0, 1.0, 0.0]
     """
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
@@ -70,8 +70,8 @@ def quaternion_exp(r):
     Examples
     --------
     >>> import numpy as np
-    >>> quaternion_exp([0.0, 0.0, np.pi / 2]).round(6)
-    array([0.      , 0.      , 0.707107, 0.707107])
+    >>> quaternion_exp([0.0, 0.0, np.pi / 2]).round(6).tolist()
+    [0.0, 0.0, 0.707107, 0.707107]
     """
     r = np.asarray(r, dtype=float)
     angle = np.linalg.norm(r, axis=-1, keepdims=True)
@@ -218,9 +218,8 @@ def make_continuous(quaternions):
 
     Examples
     --------
-    >>> make_continuous([[0, 0, 0, 1.0], [0, 0, 0.1, -0.995]])
-    array([[ 0.   ,  0.   ,  0.   ,  1.   ],
-           [-0.   , -0.   , -0.1  ,  0.995]])
+    >>> make_continuous([[0, 0, 0, 1.0], [0, 0, 0.1, -0.995]])[1].tolist()
+    [-0.0, -0.0, -0.1, 0.995]
     """
     Q = np.array(quaternions, dtype=float)
     if Q.ndim != 2 or Q.shape[1] != 4:
@@ -290,8 +289,8 @@ def to_hemisphere(quaternions, reference):
 
     Examples
     --------
-    >>> to_hemisphere([[0.0, 0.0, 0.6, -0.8]], [0.0, 0.0, 0.0, 1.0])
-    array([[-0. , -0. , -0.6,  0.8]])
+    >>> to_hemisphere([[0.0, 0.0, 0.6, -0.8]], [0.0, 0.0, 0.0, 1.0]).tolist()
+    [[-0.0, -0.0, -0.6, 0.8]]
     """
     Q = np.asarray(quaternions, dtype=float)
     signs = np.where(Q @ np.asarray(reference, dtype=float) < 0, -1.0, 1.0)
@@ -317,8 +316,8 @@ def average_orientation(quaternions):
     --------
     >>> import numpy as np
     >>> Q = quaternion_exp([[0.0, 0.0, 0.1], [0.0, 0.0, -0.1]])
-    >>> average_orientation(np.vstack([Q[0], -Q[1]])).round(6)
-    array([0., 0., 0., 1.])
+    >>> average_orientation(np.vstack([Q[0], -Q[1]])).round(6).tolist()
+    [0.0, 0.0, 0.0, 1.0]
     """
     Q = np.asarray(quaternions, dtype=float)
     _, vectors = np.linalg.eigh(Q.T @ Q)

@@ -158,7 +158,9 @@ class QuaternionDSRegressor(MultiOutputMixin, RegressorMixin, BaseEstimator):
     >>> progress = 1.0 - (10 * t**3 - 15 * t**4 + 6 * t**5)
     >>> Q = np.vstack([quaternion_exp(progress * r) for r in ([1.0, 0.5, 0.0], [0.0, -0.8, 0.6])])
     >>> W = np.vstack([angular_velocities(q, 1.0 / 199) for q in np.split(Q, 2)])
-    >>> model = QuaternionDSRegressor().fit(Q, W, groups=np.repeat([0, 1], 200))
+    >>> from plyds_sklearn import PolynomialDSRegressor
+    >>> model = QuaternionDSRegressor(PolynomialDSRegressor(alpha=2))
+    >>> model = model.fit(Q, W, groups=np.repeat([0, 1], 200))
     >>> model.certificate_.verified, model.attractor_.round(3).tolist()
     (True, [0.0, 0.0, 0.0, 1.0])
     """
