@@ -39,6 +39,32 @@ def _actor_layers(policy):
     return layers
 
 
+def _train_rounds(trainer, n_timesteps, *, verbose):
+    """GAIL's rounds, as ``imitation``'s ``AdversarialTrainer.train`` runs them
+    (the generator for ``gen_train_timesteps`` steps, then the discriminator
+    ``n_disc_updates_per_round`` times), with its progress bar only when
+    ``verbose``."""
+    from imitation.util import networks
+
+    n_rounds = n_timesteps // trainer.gen_train_timesteps
+    if n_rounds < 1:
+        raise ValueError(
+            f"n_timesteps={n_timesteps} is less than one GAIL round "
+            f"({trainer.gen_train_timesteps} environment steps)."
+        )
+    rounds = range(n_rounds)
+    if verbose:
+        from tqdm import tqdm
+
+        rounds = tqdm(rounds, desc="round")
+    for _ in rounds:
+        trainer.train_gen(trainer.gen_train_timesteps)
+        for _ in range(trainer.n_disc_updates_per_round):
+            with networks.training(trainer.reward_train):
+                trainer.train_disc()
+        trainer.logger.dump()
+
+
 class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
     """Generative adversarial imitation learning (GAIL) of a velocity policy.
 
@@ -88,6 +114,10 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         demonstrations' final positions, an array is used as given, ``None``
         is the origin (as :class:`~plyds_sklearn.PolynomialDSRegressor`).
     random_state : int, RandomState instance or None, default=None
+    verbose : int, default=0
+        ``0`` prints nothing during ``fit``; ``1`` or more shows a progress bar
+        over GAIL's rounds on standard error (through ``tqdm``, as the
+        ``imitation`` package's own training loop does).
 
     Attributes
     ----------
@@ -133,13 +163,14 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         "start_noise": [Interval(Real, 0, None, closed="left")],
         "attractor": ["array-like", StrOptions({"auto"}), None],
         "random_state": ["random_state"],
+        "verbose": ["verbose"],
     }
 
     def __init__(self, n_timesteps=200_000, *, n_steps=100, n_envs=4,
                  policy_hidden=(64, 64), discriminator_hidden=(256, 256),
                  discriminator_learning_rate=1e-4, n_disc_updates_per_round=2,
                  demo_batch_size=128, gamma=0.99, start_noise=0.02, attractor="auto",
-                 random_state=None):
+                 random_state=None, verbose=0):
         self.n_timesteps = n_timesteps
         self.n_steps = n_steps
         self.n_envs = n_envs
@@ -152,6 +183,12 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         self.start_noise = start_noise
         self.attractor = attractor
         self.random_state = random_state
+        self.verbose = verbose
+
+    def __setstate__(self, state):
+        # a model pickled before verbose existed
+        state.setdefault("verbose", 0)
+        super().__setstate__(state)
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y, sample_weight=None):
@@ -225,7 +262,7 @@ class GAILRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
             disc_opt_kwargs={"lr": self.discriminator_learning_rate},
             init_tensorboard=False, custom_logger=logger.configure(format_strs=[]),
         )
-        trainer.train(self.n_timesteps)
+        _train_rounds(trainer, self.n_timesteps, verbose=self.verbose)
         self.policy_layers_ = _actor_layers(learner.policy)
         return self
 

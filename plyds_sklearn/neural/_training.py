@@ -2,18 +2,30 @@
 
 import numpy as np
 
-from ._flow import flow_velocity
+from ._flow import LOSSES, coupling_tables, flow_velocity, latent_origin
 from ..utils._optional import import_optional
 
-__all__ = ["fit_flow"]
+__all__ = ["LOSSES", "fit_flow"]
 
 # the weights the optimiser changes; the random features stay fixed
 LEARNED = ("weight_scale", "weight_shift")
 
 
+def _data_loss(torch, residual, weights, loss):
+    """Weighted mean over samples of the squared error (summed over
+    coordinates) or of the smooth-L1 error (PyTorch's, ``beta=1``, averaged
+    over coordinates, as the original's ``nn.SmoothL1Loss``)."""
+    if loss == "squared":
+        per_sample = torch.sum(residual**2, dim=1)
+    else:
+        size = residual.abs()
+        per_sample = torch.mean(torch.where(size < 1.0, 0.5 * residual**2, size - 0.5), dim=1)
+    return weights @ per_sample
+
+
 def fit_flow(params, Z, Zdot, weights, *, learning_rate, max_iter, l2, clip_value,
-             n_iter_no_change, tol):
-    """Adam on the weighted mean squared velocity error, full batch, in float32.
+             n_iter_no_change, tol, potential="quadratic", delta=0.0, loss="squared"):
+    """Adam on the weighted velocity error, full batch, in float32.
 
     Parameters
     ----------
@@ -25,10 +37,15 @@ def fit_flow(params, Z, Zdot, weights, *, learning_rate, max_iter, l2, clip_valu
         Sample weights summing to one.
     learning_rate, max_iter, l2, clip_value : float, int, float, float
         Adam's step, epochs, the L2 weight on the learned parameters, and the
-        bound on each gradient entry (the original work clips at 0.1).
+        bound on each gradient entry.
     n_iter_no_change, tol : int, float
         Stop when the loss has not improved by ``tol`` (relative) for that
         many epochs.
+    potential, delta : str, float
+        The latent potential and its smoothing radius
+        (:func:`~plyds_sklearn.neural._flow.flow_velocity`).
+    loss : {"squared", "smooth_l1"}
+        :func:`_data_loss`.
 
     Returns
     -------
@@ -38,10 +55,9 @@ def fit_flow(params, Z, Zdot, weights, *, learning_rate, max_iter, l2, clip_valu
         Training loss per epoch.
     breakdown : str or None
         Why training stopped before convergence or ``max_iter``, when it did
-        for a numerical reason: a non-finite loss, or a flow Jacobian that
-        became singular in float32 (an exponential scale of a coupling layer
-        under- or overflowing); the parameters returned are then those of the
-        lowest loss before it.
+        for a numerical reason: a non-finite loss (an exponential scale of a
+        coupling layer under- or overflowing in float32); the parameters
+        returned are then those of the lowest loss before it.
     """
     torch = import_optional("torch", extra="neural", caller="SDSEFRegressor.fit")
     tensors = {key: torch.tensor(value, dtype=torch.float32) for key, value in params.items()}
@@ -53,16 +69,16 @@ def fit_flow(params, Z, Zdot, weights, *, learning_rate, max_iter, l2, clip_valu
     w_t = torch.tensor(weights, dtype=torch.float32)
     optimizer = torch.optim.Adam(learned, lr=learning_rate)
     best, best_loss, stall, losses, breakdown = None, np.inf, 0, [], None
+    workspace = {}  # the features' arrays, reused from epoch to epoch
     for epoch in range(max_iter):
         optimizer.zero_grad()
-        try:
-            residual = flow_velocity(torch, tensors, Z_t) - Zdot_t
-        except torch.linalg.LinAlgError:
-            breakdown = f"the flow's Jacobian became singular in float32 at epoch {epoch}"
-            break
-        data_loss = w_t @ torch.sum(residual**2, dim=1)
-        loss = data_loss + l2 * sum(torch.sum(t**2) for t in learned)
-        value = float(loss.detach())
+        tables = coupling_tables(torch, tensors)
+        origin = latent_origin(torch, tensors, Z_t.shape[1], Z_t.dtype, tables, workspace)
+        field = flow_velocity(torch, tensors, Z_t, origin, potential=potential, delta=delta,
+                              tables=tables, workspace=workspace)
+        data_loss = _data_loss(torch, field - Zdot_t, w_t, loss)
+        total = data_loss + l2 * sum(torch.sum(t**2) for t in learned)
+        value = float(total.detach())
         losses.append(value)
         if not np.isfinite(value):
             breakdown = f"the training loss became {value} at epoch {epoch}"
@@ -74,7 +90,7 @@ def fit_flow(params, Z, Zdot, weights, *, learning_rate, max_iter, l2, clip_valu
             stall += 1
             if stall >= n_iter_no_change:
                 break
-        loss.backward()
+        total.backward()
         torch.nn.utils.clip_grad_value_(learned, clip_value)
         optimizer.step()
     if best is None:

@@ -5,18 +5,24 @@ import sys
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from torch_threads import one_torch_thread  # noqa: F401 (an autouse fixture)
 
 from plyds_sklearn.neural import SDSEFRegressor
 from plyds_sklearn.neural._flow import (
+    coupling_tables,
+    flow_forward,
     flow_velocity,
     flow_with_jacobian,
     init_flow_parameters,
     latent_distance,
+    potential_gradient,
     speed_network,
 )
 
+POTENTIALS = [("quadratic", 0.0), ("normalized", 0.05)]
 
-@pytest.fixture(params=[2, 3])
+
+@pytest.fixture(params=[2, 3, 4])
 def random_flow(request):
     """A flow with random (non-identity) weights, the speed network as initialised."""
     rng = np.random.default_rng(request.param)
@@ -40,22 +46,80 @@ def test_jacobian_is_the_derivative_of_the_flow(random_flow):
     assert_allclose(J, numeric, rtol=1e-7, atol=1e-8)
 
 
-def test_the_latent_distance_decreases_at_rate_two_s(random_flow):
-    # dV/dt along the field is -2 s V for any weights: stability by construction
+def test_one_pass_flow_is_the_reference(random_flow):
+    # the half-angle features and tables give psi as the cos/sin formula does
     params, Z = random_flow
-    field = flow_velocity(np, params, Z)
+    Y, _ = flow_with_jacobian(np, params, Z)
+    assert_allclose(flow_forward(np, coupling_tables(np, params), Z), Y, rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("potential, delta", POTENTIALS)
+def test_field_is_minus_the_inverse_jacobian_times_the_potential_gradient(random_flow,
+                                                                          potential, delta):
+    # back-substitution through the layers is J^-1, to rounding
+    params, Z = random_flow
+    Y, J = flow_with_jacobian(np, params, Z)
+    origin = flow_with_jacobian(np, params, np.zeros((1, Z.shape[1])))[0]
+    gradient = potential_gradient(np, Y - origin, potential, delta)
+    expected = -speed_network(np, params, Z)[:, None] * np.linalg.solve(J, gradient[..., None])[..., 0]
+    field = flow_velocity(np, params, Z, potential=potential, delta=delta)
+    assert np.max(np.abs(field - expected)) <= 1e-12 * np.max(np.abs(expected))
+
+
+@pytest.mark.parametrize("potential, delta", POTENTIALS)
+def test_the_latent_distance_decreases_at_the_potentials_rate(random_flow, potential, delta):
+    # dV/dt = -2 s e . grad Phi(e) for any weights: stability by construction
+    params, Z = random_flow
+    field = flow_velocity(np, params, Z, potential=potential, delta=delta)
     h = 1e-6
     dV = (latent_distance(params, Z + h * field) - latent_distance(params, Z - h * field)) / (2 * h)
-    expected = -2 * speed_network(np, params, Z) * latent_distance(params, Z)
+    V = latent_distance(params, Z)
+    rate = V if potential == "quadratic" else V / np.sqrt(V + delta**2)
+    expected = -2 * speed_network(np, params, Z) * rate
     assert np.all(expected < 0)
     assert_allclose(dV, expected, rtol=1e-6, atol=1e-9)
 
 
-def test_the_attractor_is_the_only_zero(random_flow):
+def test_the_normalised_latent_motion_has_constant_speed_beyond_delta(random_flow):
+    # J ydot = -s e / sqrt(|e|^2 + delta^2): unit speed (times s) far from the target
+    params, _ = random_flow
+    E = np.array([[3.0] + [0.0] * (params["mask"].shape[1] - 1), [1e-4] * params["mask"].shape[1]])
+    speed = np.linalg.norm(potential_gradient(np, E, "normalized", 0.01), axis=1)
+    assert speed[0] == pytest.approx(1.0, abs=1e-5) and speed[1] < 0.05
+    with pytest.raises(ValueError, match="potential"):
+        potential_gradient(np, E, "linear", 0.01)
+
+
+@pytest.mark.parametrize("potential, delta", POTENTIALS)
+def test_the_attractor_is_the_only_zero(random_flow, potential, delta):
     params, Z = random_flow
-    assert_allclose(flow_velocity(np, params, np.zeros((1, Z.shape[1]))), 0, atol=1e-15)
-    assert np.all(np.linalg.norm(flow_velocity(np, params, Z), axis=1) > 0)
-    assert latent_distance(params, np.zeros((1, Z.shape[1])))[0] == 0
+    zero = np.zeros((1, Z.shape[1]))
+    assert_allclose(flow_velocity(np, params, zero, potential=potential, delta=delta), 0,
+                    atol=1e-15)
+    assert np.all(np.linalg.norm(flow_velocity(np, params, Z, potential=potential,
+                                               delta=delta), axis=1) > 0)
+    assert latent_distance(params, zero)[0] == 0
+
+
+@pytest.mark.parametrize("potential, delta", POTENTIALS)
+def test_one_planar_state_is_the_batched_field(random_flow, potential, delta):
+    # one 2-D state goes through the scalar path, more through the batched one
+    params, Z = random_flow
+    if Z.shape[1] != 2:
+        pytest.skip("the scalar path is for planar flows")
+    batched = flow_velocity(np, params, Z, potential=potential, delta=delta)
+    single = np.vstack([flow_velocity(np, params, z[None], potential=potential, delta=delta)
+                        for z in Z])
+    assert np.max(np.abs(single - batched)) <= 1e-13 * np.max(np.abs(batched))
+
+
+def test_a_workspace_gives_the_same_field(random_flow):
+    params, Z = random_flow
+    workspace = {}
+    first = flow_velocity(np, params, Z, delta=0.05, workspace=workspace)
+    again = flow_velocity(np, params, Z[::-1], delta=0.05, workspace=workspace)
+    assert_allclose(again[::-1], first, rtol=0, atol=0)
+    assert_allclose(flow_velocity(np, params, Z, delta=0.05), first, rtol=0, atol=0)
 
 
 def test_initial_flow_is_the_identity():
@@ -65,6 +129,7 @@ def test_initial_flow_is_the_identity():
     Y, J = flow_with_jacobian(np, params, Z)
     assert_allclose(Y, Z)
     assert_allclose(J, np.broadcast_to(np.eye(2), J.shape))
+    assert_allclose(flow_forward(np, coupling_tables(np, params), Z), Z, atol=1e-15)
 
 
 def test_fit_without_torch_names_the_extra(monkeypatch):

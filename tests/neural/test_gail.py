@@ -6,6 +6,7 @@ import sys
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from torch_threads import one_torch_thread  # noqa: F401 (an autouse fixture)
 
 pytest.importorskip("imitation")
 
@@ -51,3 +52,23 @@ def test_sample_weight_is_refused(trained):
     _, X, y, _ = trained
     with pytest.raises(ValueError, match="sample_weight"):
         GAILRegressor(n_timesteps=64).fit(X, y, sample_weight=np.ones(len(X)))
+
+
+@pytest.mark.parametrize("verbose", [0, 1])
+def test_fit_prints_only_when_asked(trained, capfd, verbose):
+    # scikit-learn's convention: silent by default, a progress bar with verbose
+    _, X, y, _ = trained
+    capfd.readouterr()
+    GAILRegressor(n_timesteps=128, n_steps=50, n_envs=2, random_state=0,
+                  verbose=verbose).fit(X, y)
+    out, err = capfd.readouterr()
+    if verbose:
+        assert "round" in err
+    else:
+        assert out == "" and err == ""
+
+
+def test_fewer_timesteps_than_one_round_are_refused(trained):
+    _, X, y, _ = trained
+    with pytest.raises(ValueError, match="less than one GAIL round"):
+        GAILRegressor(n_timesteps=64, n_steps=50, n_envs=2).fit(X, y)

@@ -7,13 +7,20 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from sklearn.base import clone
+from torch_threads import one_torch_thread  # noqa: F401 (an autouse fixture)
 
 pytest.importorskip("torch")
 
 from plyds_sklearn.datasets import load_lasa  # noqa: E402
-from plyds_sklearn.metrics import stability_rate  # noqa: E402
+from plyds_sklearn.metrics import reproduction_errors, stability_rate  # noqa: E402
 from plyds_sklearn.neural import SDSEFRegressor  # noqa: E402
-from plyds_sklearn.neural._flow import flow_velocity  # noqa: E402
+from plyds_sklearn.neural._flow import (  # noqa: E402
+    SPEED_FLOOR,
+    flow_velocity,
+    flow_with_jacobian,
+    potential_gradient,
+    speed_network,
+)
 
 
 def _small(**params):
@@ -35,6 +42,16 @@ def fitted(sine):
     return _small().fit(X, y)
 
 
+@pytest.fixture(scope="module")
+def quadratic(sine):
+    _, X, y = sine
+    return _small(potential="quadratic", axis_scaling="isotropic").fit(X, y)  # the landed model
+
+
+def _network_coordinates(model, X):
+    return (X - model.attractor_) / model.input_scale_
+
+
 def test_fits_the_demonstrations(sine, fitted):
     _, X, y = sine
     assert fitted.loss_curve_[-1] < 0.2 * fitted.loss_curve_[0]
@@ -45,11 +62,68 @@ def test_numpy_field_is_the_trained_one(sine, fitted):
     # the training loss (float32 PyTorch) is the NumPy field's loss at the
     # returned weights, to float32 rounding
     _, X, y = sine
-    Z = (X - fitted.attractor_) / fitted.scale_
-    target = y / fitted.scale_ / fitted.velocity_scale_
-    residual = flow_velocity(np, fitted.params_, Z) - target
-    loss = np.mean(np.sum(residual**2, axis=1))
+    W = _network_coordinates(fitted, X)
+    target = y / fitted.input_scale_ / fitted.velocity_scale_
+    residual = flow_velocity(np, fitted.params_, W, potential=fitted.potential,
+                             delta=fitted.delta) - target
+    learned = [v for k, v in fitted.params_.items() if k.startswith(("weight_", "speed_"))]
+    loss = (np.mean(np.sum(residual**2, axis=1))
+            + fitted.l2 * sum(np.sum(v**2) for v in learned))
     assert loss == pytest.approx(fitted.loss_curve_.min(), rel=1e-3)
+
+
+@pytest.mark.parametrize("name", ["fitted", "quadratic"])
+def test_field_of_a_fit_is_minus_inverse_jacobian_times_potential_gradient(sine, name,
+                                                                           request):
+    # the stability argument's field, on a trained flow: predict equals
+    # -s J^-1 grad Phi(psi(w) - psi(0)) with J from the reference formula, to 1e-10
+    model = request.getfixturevalue(name)
+    motion, _, _ = sine
+    rng = np.random.default_rng(0)
+    low, high = motion.data.min(axis=0), motion.data.max(axis=0)
+    X = rng.uniform(low - (high - low), high + (high - low), size=(300, 2))
+    W = _network_coordinates(model, X)
+    Y, J = flow_with_jacobian(np, model.params_, W)
+    gradient = potential_gradient(np, Y - model.latent_origin_, model.potential, model.delta)
+    expected = -(model.velocity_scale_ * speed_network(np, model.params_, W)[:, None]
+                 * np.linalg.solve(J, gradient[..., None])[..., 0]) * model.input_scale_
+    assert np.max(np.abs(model.predict(X) - expected)) <= 1e-10 * np.max(np.abs(expected))
+
+
+def _rises(model, path):
+    V = model.lyapunov_value(path)
+    return int(np.sum(np.diff(V) > 1e-12 * V[0]))
+
+
+@pytest.mark.parametrize("name", ["fitted", "quadratic"])
+def test_lyapunov_value_decreases_along_held_out_and_box_rollouts(sine, name, request):
+    # the held-out starts at their own step for twice their duration, and
+    # starts in a box 3x the data for 10x the duration
+    model = request.getfixturevalue(name)
+    motion, X, _ = sine
+    demos = motion.demos[3:5]
+    errors = reproduction_errors(model, [d.pos for d in demos], dt=[d.dt for d in demos])
+    assert all(_rises(model, path) == 0 for path in errors["paths"])
+    rng = np.random.default_rng(0)
+    low, high = X.min(axis=0), X.max(axis=0)
+    starts = rng.uniform(1.5 * low - 0.5 * high, 1.5 * high - 0.5 * low, size=(20, 2))
+    duration = demos[0].t[-1]
+    paths = model.rollout(starts, dt=4 * demos[0].dt, n_steps=int(10 * duration / (4 * demos[0].dt)))
+    assert all(_rises(model, path) == 0 for path in paths)
+
+
+def test_held_out_rollouts_reach_the_target(sine, fitted, quadratic):
+    # the normalised potential's latent speed does not fade near the target:
+    # every held-out rollout ends within 1% of the range after twice its duration
+    motion, _, _ = sine
+    demos = motion.demos[3:5]
+    extent = np.max(np.ptp(motion.data, axis=0))
+    final = reproduction_errors(fitted, [d.pos for d in demos],
+                                dt=[d.dt for d in demos])["final_error"]
+    assert np.max(final) < 0.01 * extent
+    slow = reproduction_errors(quadratic, [d.pos for d in demos],
+                               dt=[d.dt for d in demos])["final_error"]
+    assert np.max(slow) > np.max(final)
 
 
 def test_rollouts_from_a_wide_box_converge(sine, fitted):
@@ -59,12 +133,20 @@ def test_rollouts_from_a_wide_box_converge(sine, fitted):
     assert rate >= 0.95
 
 
-def test_lyapunov_function_decreases_along_rollouts(sine, fitted):
-    motion, X, _ = sine
-    paths = fitted.rollout(X[:1], dt=motion.dt, n_steps=2000)  # twice the demonstration
-    V = fitted.lyapunov_value(paths[0])
-    assert np.all(np.diff(V) <= 1e-12 * V[0])
-    assert V[-1] < 1e-2 * V[0]
+def test_velocity_function_is_predict(sine, fitted):
+    _, X, _ = sine
+    step = fitted.velocity_function()
+    states = X[::7]
+    expected = fitted.predict(states)
+    got = np.array([step(x) for x in states])
+    assert np.max(np.abs(got - expected)) <= 1e-12 * np.max(np.abs(expected))
+
+
+def test_rollout_field_is_predict(sine, fitted):
+    # the rollout integrates the field in the network's coordinates
+    _, X, _ = sine
+    path = fitted.rollout(X[:3], dt=1e-6, n_steps=1, max_speed=np.inf)
+    assert_allclose((path[:, 1] - path[:, 0]) / 1e-6, fitted.predict(X[:3]), rtol=1e-5)
 
 
 def test_same_seed_same_model(sine):
@@ -76,23 +158,51 @@ def test_same_seed_same_model(sine):
     assert not np.allclose(other.predict(X), first.predict(X), rtol=1e-2)
 
 
+@pytest.mark.parametrize("params", [
+    {"loss": "smooth_l1"}, {"smoothing": 0.15, "trim_start": 0.05},
+    {"axis_scaling": "per_axis"},
+])
+def test_options_fit(sine, params):
+    _, X, y = sine
+    model = _small(max_iter=30, **params).fit(X, y)
+    assert model.n_iter_ == 30 and np.all(np.isfinite(model.predict(X)))
+    if params.get("axis_scaling") == "per_axis":
+        assert_allclose(model.input_scale_, np.ptp(X, axis=0))
+
+
 def test_pickled_model_predicts_without_torch(sine, fitted, monkeypatch):
     _, X, _ = sine
     restored = pickle.loads(pickle.dumps(fitted))
+    assert "_field_cache" not in restored.__dict__
     monkeypatch.setitem(sys.modules, "torch", None)
     assert_allclose(restored.predict(X), fitted.predict(X))
 
 
-def test_model_pickled_before_min_speed_existed_loads_with_the_original_floor(sine, fitted):
-    # such a model has neither the attribute nor the parameter entry
-    from plyds_sklearn.neural._flow import SPEED_FLOOR
-
+def test_model_pickled_before_min_speed_existed_loads_with_the_original_floor(sine, quadratic):
+    # such a model has neither the attribute nor the parameter entry, nor those
+    # of the normalised potential, the preprocessing and the per-axis scaling
     _, X, _ = sine
-    old = pickle.loads(pickle.dumps(fitted))
-    del old.min_speed, old.params_["min_speed"]
+    old = pickle.loads(pickle.dumps(quadratic))
+    for name in ("min_speed", "potential", "delta", "axis_scaling", "smoothing", "trim_start",
+                 "loss", "input_scale_"):
+        delattr(old, name)
+    del old.params_["min_speed"]
     restored = pickle.loads(pickle.dumps(old))
     assert restored.get_params()["min_speed"] == SPEED_FLOOR
+    assert restored.get_params()["potential"] == "quadratic"
     assert np.all(np.isfinite(restored.predict(X)))
+
+
+def test_model_pickled_before_the_normalised_potential_predicts_as_before(sine, quadratic):
+    # the landed model was the quadratic potential in isotropic coordinates
+    _, X, _ = sine
+    old = pickle.loads(pickle.dumps(quadratic))
+    for name in ("potential", "delta", "axis_scaling", "smoothing", "trim_start", "loss",
+                 "input_scale_"):
+        delattr(old, name)
+    restored = pickle.loads(pickle.dumps(old))
+    assert_allclose(restored.predict(X), quadratic.predict(X), rtol=1e-12, atol=1e-12)
+    assert_allclose(restored.lyapunov_value(X), quadratic.lyapunov_value(X), rtol=1e-12)
 
 
 def test_max_samples_thins_the_training_set(sine):
@@ -103,8 +213,8 @@ def test_max_samples_thins_the_training_set(sine):
 
 def test_min_speed_bounds_the_speed_scalar_everywhere():
     # a piecewise-linear network sends exp(mlp) to zero far away in some
-    # direction; the bound keeps the latent distance decreasing at >= 2 * min_speed
-    from plyds_sklearn.neural._flow import init_flow_parameters, speed_network
+    # direction; the bound keeps the latent speed at least min_speed
+    from plyds_sklearn.neural._flow import init_flow_parameters
 
     params = init_flow_parameters(2, n_layers=2, n_features=8, length_scale=0.5,
                                   speed_hidden=(4,), random_state=np.random.default_rng(0),
@@ -116,10 +226,9 @@ def test_min_speed_bounds_the_speed_scalar_everywhere():
     assert np.min(speed_network(np, original, far)) < 1e-6
 
 
-def test_a_singular_jacobian_stops_training_with_the_best_weights(sine, monkeypatch):
-    # float32 training can meet a flow Jacobian that is numerically singular
-    # (measured: LASA Angle trained on its third demonstration alone); the fit
-    # keeps the weights of the lowest loss before it and warns
+def test_a_non_finite_loss_stops_training_with_the_best_weights(sine, monkeypatch):
+    # float32 training can overflow an exponential scale; the fit keeps the
+    # weights of the lowest loss before it and warns
     import torch
     from sklearn.exceptions import ConvergenceWarning
 
@@ -128,16 +237,15 @@ def test_a_singular_jacobian_stops_training_with_the_best_weights(sine, monkeypa
     _, X, y = sine
     calls = {"n": 0}
 
-    def breaks_at_epoch_30(xp, params, Z, origin=None):
+    def breaks_at_epoch_30(xp, params, Z, origin=None, **kwargs):
         calls["n"] += 1
-        if calls["n"] > 30:
-            raise torch.linalg.LinAlgError("singular")
-        return flow_velocity(xp, params, Z, origin)
+        field = flow_velocity(xp, params, Z, origin, **kwargs)
+        return field * torch.nan if calls["n"] > 30 else field
 
     monkeypatch.setattr(_training, "flow_velocity", breaks_at_epoch_30)
-    with pytest.warns(ConvergenceWarning, match="singular in float32 at epoch 30"):
+    with pytest.warns(ConvergenceWarning, match="became nan at epoch 30"):
         model = _small().fit(X, y)
-    assert model.n_iter_ == 30
+    assert model.n_iter_ == 31
     assert np.isfinite(model.predict(X)).all()
     # 30 epochs of training kept, not the initial weights (those of one epoch)
     monkeypatch.setattr(_training, "flow_velocity", flow_velocity)
