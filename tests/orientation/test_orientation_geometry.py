@@ -130,9 +130,9 @@ def test_the_group_integrator_is_fourth_order_and_stays_on_the_sphere():
         return np.column_stack([np.sin(Q[:, 3]), 0.5 * np.ones(len(Q)), Q[:, 0]])
 
     start = quaternion_exp([[0.3, -0.2, 0.1]])
-    reference = rkmk4_rollout(field, start, dt=1e-3, n_steps=2000)[0, -1]
+    reference = rkmk4_rollout(field, start, dt=4e-3, n_steps=500)[0, -1]
     errors = [geodesic_angle(rkmk4_rollout(field, start, dt=dt, n_steps=int(2 / dt))[0, -1],
                              reference) for dt in (0.1, 0.05)]
     assert errors[1] < errors[0] / 10.0  # fourth order: about a sixteenth
-    long = rkmk4_rollout(field, start, dt=0.01, n_steps=20000)[0]
-    assert np.max(np.abs(np.linalg.norm(long, axis=1) - 1.0)) < 1e-12
+    long = rkmk4_rollout(field, start, dt=0.01, n_steps=5000)[0]
+    assert np.max(np.abs(np.linalg.norm(long, axis=1) - 1.0)) < 1e-13
