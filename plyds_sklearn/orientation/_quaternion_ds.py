@@ -7,7 +7,7 @@ from sklearn.base import BaseEstimator, RegressorMixin, clone
 
 from .._base import unchecked_velocity
 from .._core._demonstrations import recover_demonstrations
-from .._core._rollout import default_max_speed
+from .._core._rollout import check_rollout_arguments, one_state_speed_limit
 from .._core._targets import final_positions
 from .._polynomial_ds import PolynomialDSRegressor
 from ..utils._sklearn import HasMethods, StrOptions, _fit_context, check_is_fitted, validate_data
@@ -311,17 +311,11 @@ class QuaternionDSRegressor(MultiOutputMixin, RegressorMixin, BaseEstimator):
         paths : ndarray of shape (n_starts, n_steps + 1, 4)
         """
         check_is_fitted(self)
-        Q0 = check_quaternions(np.atleast_2d(np.asarray(X0, dtype=float)), what="X0")
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number; got {dt!r}.")
-        if int(n_steps) != n_steps or n_steps < 1:
-            raise ValueError(f"n_steps must be a positive integer; got {n_steps!r}.")
-        if max_speed is None:
-            max_speed = default_max_speed(self.max_demo_angular_speed_)
-        if not max_speed > 0:
-            raise ValueError(f"max_speed must be positive; got {max_speed!r}.")
-        return rkmk4_rollout(self._angular_velocity, Q0, dt=float(dt), n_steps=int(n_steps),
-                             max_speed=float(max_speed))
+        Q0, dt, n_steps, max_speed = check_rollout_arguments(
+            X0, dt, n_steps, max_speed, n_dims=4, owner=type(self).__name__,
+            demo_speed=self.max_demo_angular_speed_)
+        return rkmk4_rollout(self._angular_velocity, check_quaternions(Q0, what="X0"),
+                             dt=dt, n_steps=n_steps, max_speed=float(max_speed))
 
     def velocity_function(self, *, max_speed=None):
         """A fast ``q -> W`` for one orientation at a time (a control loop's step).
@@ -340,16 +334,12 @@ class QuaternionDSRegressor(MultiOutputMixin, RegressorMixin, BaseEstimator):
         inner = self.estimator_
         tangent = (inner.velocity_function() if hasattr(inner, "velocity_function")
                    else (lambda r: inner.predict(r[None])[0]))
-        if max_speed is not None and not max_speed > 0:
-            raise ValueError(f"max_speed must be positive or None; got {max_speed!r}.")
-        limit = np.inf if max_speed is None else float(max_speed)
+        limited = one_state_speed_limit(max_speed)
         target, chart = self.attractor_, self.chart
 
         def angular_velocity(q):
             p, r = chart_coordinates(np.asarray(q, dtype=float), target, chart)
-            W = world_velocities(r, tangent(p), chart)
-            speed = float(np.sqrt(W @ W))
-            return W * (limit / speed) if speed > limit else W
+            return limited(world_velocities(r, tangent(p), chart))
 
         return angular_velocity
 

@@ -9,17 +9,10 @@ norm is 1 to rounding, without renormalisation and without drift).
 
 import numpy as np
 
+from .._core._rollout import speed_limited
 from ._quaternion import left_jacobian_inverse, quaternion_exp, quaternion_multiply
 
-__all__ = ["angular_speed_limited", "pose_rollout", "rkmk4_rollout"]
-
-
-def angular_speed_limited(W, max_speed):
-    """``W * min(1, max_speed / |W|)`` row by row (``inf``: no limit)."""
-    if max_speed == np.inf:
-        return W
-    speed = np.linalg.norm(W, axis=-1, keepdims=True)
-    return W * np.minimum(1.0, max_speed / np.maximum(speed, 1e-300))
+__all__ = ["pose_rollout", "rkmk4_rollout"]
 
 
 def rkmk4_rollout(angular_velocity, Q0, *, dt, n_steps, max_speed=np.inf):
@@ -56,7 +49,7 @@ def rkmk4_rollout(angular_velocity, Q0, *, dt, n_steps, max_speed=np.inf):
     paths[0] = Q
 
     def field(q):
-        return angular_speed_limited(angular_velocity(q), max_speed)
+        return speed_limited(angular_velocity(q), max_speed)
 
     def moved(omega, q):
         return quaternion_multiply(quaternion_exp(omega), q)
@@ -104,10 +97,10 @@ def pose_rollout(linear_velocity, angular_velocity, P0, Q0, *, dt, n_steps,
     paths[0] = np.hstack([P, Q])
 
     def linear(p):
-        return angular_speed_limited(linear_velocity(p), max_speed)
+        return speed_limited(linear_velocity(p), max_speed)
 
     def angular(p, q):
-        return angular_speed_limited(angular_velocity(p, q), max_angular_speed)
+        return speed_limited(angular_velocity(p, q), max_angular_speed)
 
     def moved(omega, q):
         return quaternion_multiply(quaternion_exp(omega), q)
