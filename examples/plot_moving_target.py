@@ -9,7 +9,8 @@ another target with the same coefficients, the same Lyapunov function and the
 same proof (``verify_certificate`` proves the moved model exactly), and
 ``velocity_function(target=...)`` does the same at every control step for a
 target that moves at run time: it asks ``target()`` for the current target and
-returns the translated field's velocity there.
+returns the translated field's velocity there. :func:`~plyds_sklearn.sim.run_policy`
+takes such a target as ``target(t)``, a function of time.
 
 Here a pick-and-place policy recorded on the simulated Panda drives the arm
 while its place target slides 12 cm sideways during the first 2.5 s (say, a
@@ -26,7 +27,7 @@ from plyds_sklearn import PolynomialDSRegressor, verify_certificate
 from plyds_sklearn.datasets import make_manipulation_demos
 
 try:
-    from plyds_sklearn.sim import PandaArm
+    from plyds_sklearn.sim import PandaArm, run_policy
 
     data = make_manipulation_demos("pick_and_place", n_demos=8, n_samples=300,
                                    random_state=0)
@@ -42,29 +43,20 @@ if data is not None:
     print(f"certified: {policy.certificate_.verified}; the moved model proved "
           f"{verify_certificate(moved).proof}: {verify_certificate(moved).verified}")
 
-    arm = PandaArm()
-    clock = {"t": 0.0}
+    def target(t):
+        """The place target at time t (policy mm): slides for 2.5 s, then stays."""
+        return policy.attractor_ + min(t / 2.5, 1.0) * slide
 
-    def target():
-        """The place target (policy mm): slides for 2.5 s, then stays."""
-        return policy.attractor_ + min(clock["t"] / 2.5, 1.0) * slide
-
-    step = policy.velocity_function(target=target, max_speed=2 * policy.max_demo_speed_)
-    start = data.demos[0].pos[0]
-    arm.move_to(world.to_world(start)[0])
-    n_steps = round(8.0 / arm.dt)
-    path, goal = [], []
-    for k in range(n_steps):
-        clock["t"] = k * arm.dt
-        x = world.to_policy(arm.end_effector_position())[0]
-        path.append(x)
-        goal.append(target())
-        arm.step(world.velocity_to_world(step(x))[0])
-    arm.close()
-    path, goal = np.array(path), np.array(goal)
-    error = np.linalg.norm(path[-1] - goal[-1])
-    print(f"final distance to the moved target: {error:.2f} mm "
-          f"(the target moved {np.linalg.norm(slide):.0f} mm)")
+    # run_policy translates the field to target(t) at every control step
+    # (policy.velocity_function(target=...) in a loop of your own does the same)
+    with PandaArm() as arm:
+        result = run_policy(policy, data.demos[0].pos[0], arm=arm, task_map=world,
+                            n_steps=round(8.0 / arm.dt), target=target)
+    path = result.policy_position
+    goal = world.to_policy(result.target_path)
+    print(f"final distance to the moved target: {1000 * result.final_error:.2f} mm "
+          f"(the target moved {np.linalg.norm(slide):.0f} mm); settled within "
+          f"{1000 * result.target_radius:.0f} mm after {result.reach_time:.1f} s")
 
     fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, (i, j), title in [(top, (0, 1), "from above (x, y)"),

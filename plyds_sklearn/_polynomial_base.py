@@ -17,9 +17,11 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.exceptions import ConvergenceWarning
 
 from ._base import DynamicalSystemMixin
+from ._core._certified_fit import SearchCache
 from ._core._demonstrations import canonical_demonstrations
 from ._core._exact import time_to_ball
-from ._core._lyapunov import lyapunov_gradients, lyapunov_values
+from ._core._lyapunov import (lyapunov_gradients, lyapunov_values,
+                               rescaled_lyapunov_gram)
 from ._core._polynomial import (evaluate_monomials, format_polynomial, monomial_exponents,
                                single_point_monomials)
 from ._core._scales import (DECAY_PER_DURATION, axis_ratios, default_terminal_rate,
@@ -170,6 +172,31 @@ class _BasePolynomialDS(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
                 f"eps={self.eps} is too large for a Lyapunov basis of {n_basis} "
                 f"monomials (Q has trace 1 and Q >= eps I): use eps < {1 / n_basis:.3g}."
             )
+
+    def _warm_start_state(self):
+        """What a warm refit (``warm_start=True``) reuses of the previous fit
+        (None: a cold fit). Read before ``fit`` overwrites the attributes."""
+        if not (self.warm_start and self.lyapunov == "learned"
+                and getattr(self, "lyapunov_", None) is not None):
+            return None
+        return dict(attractor=self.attractor_.copy(), axis_scale=self.axis_scale_.copy(),
+                    n_dims=self.n_features_in_, alpha=self.alpha_, beta=self.beta_,
+                    exponents=self.lyapunov_.exponents, gram=self.lyapunov_.gram)
+
+    def _warm_start_cache(self, previous, alpha, beta):
+        """The previous ``V``, in the new per-axis coordinates, as the only
+        Lyapunov start: no data V-steps (a cold fit where the dimension or the
+        degrees changed, or the attractor moved by more than a tenth of the
+        data's scale: an added demonstration moves the ``"auto"`` target a
+        little, and ``V`` relative to it is still a start near the new one)."""
+        if (previous is None or previous["n_dims"] != self.n_features_in_
+                or (previous["alpha"], previous["beta"]) != (alpha, beta)
+                or np.linalg.norm(previous["attractor"] - self.attractor_)
+                > 0.1 * self.scale_):
+            return None
+        gram = rescaled_lyapunov_gram(previous["exponents"], previous["gram"],
+                                      self.axis_scale_ / previous["axis_scale"])
+        return SearchCache(lyapunov_starts=[(gram, "warm start")])
 
     def _fit_options(self, alpha, beta, smoothing, demos):
         """The keyword arguments of :func:`~._core._certified_fit.fit_certified_field`

@@ -2,10 +2,9 @@
 
 import numpy as np
 
-from ._core._certified_fit import SearchCache, fit_certified_field
+from ._core._certified_fit import fit_certified_field
 from ._core._conic import check_solver
 from ._core._demonstrations import covered_demonstrations
-from ._core._lyapunov import rescaled_lyapunov_gram
 from ._core._smoothness import default_smoothing
 from ._core._sos import default_degrees
 from ._polynomial_base import PolynomialLyapunov, _BasePolynomialDS
@@ -169,9 +168,11 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         its only start: the data V-steps and the other start's f-step are
         skipped, then the alternation refines as usual, and the result is
         proved as any fit. A cold fit is made instead where the dimension,
-        the degrees, the attractor or ``lyapunov="quadratic"`` leave nothing
-        to reuse. ``lyapunov_.path`` starts with ``"warm start"`` when it was
-        used.
+        the degrees or ``lyapunov="quadratic"`` leave nothing to reuse, or
+        the attractor moved by more than a tenth of ``scale_`` (an added
+        demonstration moves the ``"auto"`` target a little, and keeps the
+        warm start). ``lyapunov_.path`` starts with ``"warm start"`` when it
+        was used.
 
     Attributes
     ----------
@@ -418,26 +419,3 @@ class PolynomialDSRegressor(_BasePolynomialDS):
             Z, Zdot, sample_weight=weights, cache=self._warm_start_cache(previous, alpha, beta),
             **self._fit_options(alpha, beta, smoothing, demos))
         return self._store_fit(result, smoothing, demos)
-
-    def _warm_start_state(self):
-        """What a warm refit reuses of the previous fit (None: a cold fit)."""
-        if not (self.warm_start and self.lyapunov == "learned"
-                and getattr(self, "lyapunov_", None) is not None):
-            return None
-        return dict(attractor=self.attractor_.copy(), axis_scale=self.axis_scale_.copy(),
-                    n_dims=self.n_features_in_, alpha=self.alpha_, beta=self.beta_,
-                    exponents=self.lyapunov_.exponents, gram=self.lyapunov_.gram)
-
-    def _warm_start_cache(self, previous, alpha, beta):
-        """The previous ``V``, in the new per-axis coordinates, as the only
-        Lyapunov start: no data V-steps (a cold fit where the dimension, the
-        degrees or the attractor changed)."""
-        if (previous is None or previous["n_dims"] != self.n_features_in_
-                or (previous["alpha"], previous["beta"]) != (alpha, beta)
-                or not np.allclose(previous["attractor"], self.attractor_, rtol=0,
-                                   atol=1e-12 * self.scale_)):
-            return None
-        gram = rescaled_lyapunov_gram(previous["exponents"], previous["gram"],
-                                      self.axis_scale_ / previous["axis_scale"])
-        return SearchCache(lyapunov_starts=[(gram, "warm start")])
-

@@ -288,6 +288,14 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         (see Notes). The refit on all the data is certified in every case.
     lyapunov, attractor, lambda1, lambda2, tube_gain, eps, max_iter, tol, solver, solver_options, on_uncertified, decay_rate, terminal_rate, data_kind
         As in :class:`PolynomialDSRegressor`, for every fit.
+    warm_start : bool, default=False
+        When set, a refit (for example after one more demonstration) fits
+        the chosen candidate on all the data from the previous fit's
+        Lyapunov function, as :class:`PolynomialDSRegressor`'s
+        ``warm_start`` does, when the chosen degrees are the previous ones.
+        The search itself is cold (each fold has its own target and
+        scales), so it chooses as a cold search would; only the refit is
+        shorter.
 
     Attributes
     ----------
@@ -430,6 +438,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         "n_blocks": [Interval(Integral, 2, None, closed="left")],
         "n_jobs": [Integral, None],
         "fold_fits": [StrOptions({"auto", "certified", "unconstrained"})],
+        "warm_start": ["boolean"],
     }
 
     def __init__(
@@ -460,6 +469,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         decay_rate=0.0,
         terminal_rate="auto",
         data_kind="auto",
+        warm_start=False,
     ):
         self.alphas = alphas
         self.smoothings = smoothings
@@ -486,6 +496,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         self.decay_rate = decay_rate
         self.terminal_rate = terminal_rate
         self.data_kind = data_kind
+        self.warm_start = warm_start
 
     def _grid(self, n_dims):
         """The candidates: every combination of the grids' values, each value
@@ -562,6 +573,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
             Fitted with the best hyperparameters, certificate verified.
         """
         check_solver(self.solver, self.solver_options)
+        previous = self._warm_start_state()
         X, y = self._validate_xy(X, y)
         candidates = self._grid(X.shape[1])
         self._check_margin(max(c["beta"] for c in candidates))
@@ -593,7 +605,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         refits = {}  # candidate (its parameters) -> its fit on all the data
         self.prior_scores_ = []
         self._search(candidates, *data, certified=certified, data_kind=data_kind)
-        params, result, cost = self._refit(demos, certified, refits)
+        params, result, cost = self._refit(demos, certified, refits, previous)
         if not certified and self.fold_fits == "auto" and cost > BINDING_COST:
             # the certificate binds on these data: unconstrained fields may rank
             # the candidates in an order the certified fit cannot follow; the
@@ -602,7 +614,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
             same = [c for c in candidates if _setting(c) == _setting(params)]
             self._search(same, *data, certified=certified, data_kind=data_kind,
                          compare_priors=False)
-            params, result, cost = self._refit(demos, certified, refits)
+            params, result, cost = self._refit(demos, certified, refits, previous)
         self.fold_fits_ = "certified" if certified else "unconstrained"
         self.constraint_cost_ = cost
         return self._store_fit(result, params["smoothing"], demos)
@@ -690,11 +702,12 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
         self.cv_results_["mean_rollout_error"] = rollout_errors.mean(axis=1)
         self.selection_order_ = np.array(by_score, dtype=int)
 
-    def _refit(self, demos, certified, refits):
+    def _refit(self, demos, certified, refits, previous=None):
         """Fit the first candidate of ``selection_order_`` on all the data
         (with unconstrained folds, the next ones until one certifies;
         ``refits`` keeps the fits made, by candidate parameters, for a second
-        search to reuse); set ``best_index_``, ``best_score_``,
+        search to reuse; ``previous``: the warm start's state, used by a
+        candidate of the previous fit's degrees); set ``best_index_``, ``best_score_``,
         ``tube_width_``, ``lead_in_``, ``trim_start_``. Returns its parameters,
         the :class:`CertifiedField` and its :func:`constraint_cost`."""
         candidates = self.cv_results_["params"]
@@ -707,6 +720,7 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
                     *demos, **{name: params[name] for name in PRIOR_KEYS})
                 refits[key] = fit_certified_field(
                     Z, Zdot, sample_weight=weights,
+                    cache=self._warm_start_cache(previous, params["alpha"], params["beta"]),
                     **self._fit_options(params["alpha"], params["beta"],
                                          params["smoothing"], demos),
                 )

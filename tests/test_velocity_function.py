@@ -182,3 +182,37 @@ def test_a_moving_target_is_followed_and_reached_once_it_stops(fitted, sine):
     assert np.linalg.norm(x - goal) < 0.01 * extent
     with pytest.raises(TypeError, match="target must be a callable"):
         model.velocity_function(target=goal)
+
+
+def test_a_safety_filter_moves_its_policy_and_keeps_its_obstacles(fitted, sine):
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import FunctionTransformer
+
+    X, _ = sine
+    policy = fitted["PLYDS"]
+    extent = np.ptp(X, axis=0).max()
+    disc = Sphere(X[len(X) // 3], 0.05 * extent)
+    safe = SafetyFilter(policy, [disc])
+    new = policy.attractor_ + [6.0, -4.0]
+    moved = safe.with_attractor(new)
+    assert_allclose(moved.predict(new[None]), 0.0, atol=1e-12)
+    assert_allclose(safe.policy.attractor_, policy.attractor_)  # the original is kept
+    assert moved.obstacles == safe.obstacles
+    # the reference is the moved policy's, the obstacles where they were
+    states = X[::20]
+    reference = SafetyFilter(policy.with_attractor(new), [disc]).predict(states)
+    assert_allclose(moved.predict(states), reference, rtol=0, atol=1e-12 * extent)
+    # a target followed at run time gives the moved filter's velocity
+    where = {"target": new}
+    step = safe.velocity_function(target=lambda: where["target"])
+    for x in states[::5]:
+        u = moved.predict(x[None])[0]
+        assert_allclose(step(x), u, rtol=0, atol=1e-9 * max(1.0, np.abs(u).max()))
+    with pytest.raises(ValueError, match="lies inside obstacles"):
+        safe.with_attractor(disc.center)
+    piped = SafetyFilter(make_pipeline(FunctionTransformer(), PolynomialDSRegressor(
+        alpha=2, beta=1)), [disc], gamma=1.0).fit(X, policy.predict(X))
+    with pytest.raises(TypeError, match="has no with_attractor"):
+        piped.with_attractor(new)
+    with pytest.raises(TypeError, match="a moving target needs"):
+        piped.velocity_function(target=lambda: new)

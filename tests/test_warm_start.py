@@ -5,6 +5,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from plyds_sklearn import PolynomialDSRegressor, verify_certificate
+from plyds_sklearn.exceptions import DemonstrationWarning
 from plyds_sklearn._core._lyapunov import lyapunov_values, rescaled_lyapunov_gram
 from plyds_sklearn.metrics import paper_mse
 
@@ -51,9 +52,53 @@ def test_warm_start_falls_back_to_a_cold_fit_when_nothing_carries_over(lasa):
     model = PolynomialDSRegressor(alpha=2, beta=1, warm_start=True).fit(X, y)
     model.set_params(alpha=3).fit(X, y)  # other degrees: another basis
     assert not model.lyapunov_.path.startswith("warm start")
-    model.set_params(attractor=np.array([1.0, 1.0])).fit(X, y)  # another target
+    with pytest.warns(DemonstrationWarning):  # a target far off
+        model.set_params(attractor=np.array([20.0, 10.0])).fit(X, y)
     assert not model.lyapunov_.path.startswith("warm start")
     model.set_params(attractor="auto", warm_start=False).fit(X, y)
     assert not model.lyapunov_.path.startswith("warm start")
     model.set_params(warm_start=True).fit(X, y)
     assert model.lyapunov_.path.startswith("warm start")
+
+
+def test_a_target_moved_a_little_by_the_new_demonstration_still_starts_warm(lasa):
+    # recordings that end a little apart: the "auto" target, their mean final
+    # position, moves with every demonstration added
+    motion = lasa("Sine")
+    offsets = np.array([[0.4, -0.3], [-0.2, 0.5], [0.3, 0.2], [-0.5, -0.1], [0.1, 0.4],
+                        [0.0, -0.4], [-0.3, 0.0]])
+    X, y, g = motion.data + offsets[motion.groups], motion.target, motion.groups
+    first, more, test = g < 4, g < 5, g >= 5
+    warm = PolynomialDSRegressor(alpha=2, beta=1, warm_start=True)
+    before = warm.fit(X[first], y[first], groups=g[first]).attractor_.copy()
+    warm.fit(X[more], y[more], groups=g[more])
+    assert np.linalg.norm(warm.attractor_ - before) > 1e-3  # the target moved ...
+    assert warm.lyapunov_.path.startswith("warm start")  # ... and V carried over
+    cold = PolynomialDSRegressor(alpha=2, beta=1).fit(X[more], y[more], groups=g[more])
+    assert_allclose(warm.attractor_, cold.attractor_)
+    assert warm.certificate_.verified and warm.certificate_.proof == "exact"
+    warm_mse = paper_mse(y[test], warm.predict(X[test]))
+    cold_mse = paper_mse(y[test], cold.predict(X[test]))
+    assert warm_mse <= 1.01 * cold_mse, (warm_mse, cold_mse)
+
+
+def test_the_cv_refit_starts_warm_and_chooses_as_a_cold_search(lasa):
+    from plyds_sklearn import PolynomialDSRegressorCV
+
+    motion = lasa("Angle")
+    X, y, g = motion.data[::2], motion.target[::2], motion.groups[::2]
+    first, more, test = g < 4, g < 5, g >= 5
+    grid = dict(alphas=[2], betas=[1], smoothings=[1e-5, 1e-4])
+    warm = PolynomialDSRegressorCV(**grid, warm_start=True)
+    warm.fit(X[first], y[first], groups=g[first])
+    assert not warm.lyapunov_.path.startswith("warm start")
+    warm.fit(X[more], y[more], groups=g[more])
+    cold = PolynomialDSRegressorCV(**grid).fit(X[more], y[more], groups=g[more])
+    # the search is the same; only the refit of the chosen candidate starts warm
+    assert warm.best_index_ == cold.best_index_
+    assert warm.lyapunov_.path.startswith("warm start")
+    assert len(warm.fit_history_) < len(cold.fit_history_)
+    assert warm.certificate_.verified and warm.certificate_.proof == "exact"
+    warm_mse = paper_mse(y[test], warm.predict(X[test]))
+    cold_mse = paper_mse(y[test], cold.predict(X[test]))
+    assert warm_mse <= 1.01 * cold_mse, (warm_mse, cold_mse)

@@ -1,5 +1,6 @@
 """SafetyFilter: a fitted policy's velocity, minimally changed to avoid obstacles."""
 
+import copy
 import numbers
 
 import numpy as np
@@ -252,7 +253,59 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
         X = check_array(X, dtype=np.float64)
         return self._filtered(X, np.asarray(U_ref, dtype=float), setup)
 
-    def velocity_function(self, *, max_speed=None):
+    def with_attractor(self, attractor):
+        """The filter around its policy translated to ``attractor``.
+
+        The policy is moved by its own ``with_attractor`` (the same
+        coefficients, Lyapunov function and proof, translated); the obstacles
+        stay where they are in the workspace, so the filtered field is not a
+        translation of this one.
+
+        Parameters
+        ----------
+        attractor : array-like of shape (n_dims,)
+            The new target, in the policy's units.
+
+        Returns
+        -------
+        moved : SafetyFilter
+            A copy of this filter whose fitted policy converges to
+            ``attractor``; this filter is unchanged.
+
+        Raises
+        ------
+        TypeError
+            If the policy has no ``with_attractor`` (a pipeline).
+        ValueError
+            If the new target lies inside an obstacle (with ``margin``).
+
+        Examples
+        --------
+        >>> from plyds_sklearn import PolynomialDSRegressor
+        >>> from plyds_sklearn.datasets import load_lasa
+        >>> from plyds_sklearn.safety import SafetyFilter, Sphere
+        >>> sine = load_lasa("Sine")
+        >>> policy = PolynomialDSRegressor(alpha=2).fit(sine.data, sine.target)
+        >>> safe = SafetyFilter(policy, [Sphere(sine.demos[0].pos[400], 4.0)])
+        >>> safe.with_attractor([5.0, 5.0]).predict([[5.0, 5.0]]).round(12).tolist()
+        [[0.0, 0.0]]
+        """
+        policy = self._fitted_policy()
+        if not hasattr(policy, "with_attractor"):
+            raise TypeError(
+                f"the policy ({type(policy).__name__}) has no with_attractor: only the "
+                "package's estimators can be moved (a pipeline's steps may change the "
+                "coordinates the target is in)."
+            )
+        moved = copy.copy(self)
+        if hasattr(self, "policy_"):
+            moved.policy_ = policy.with_attractor(attractor)
+        else:
+            moved.policy = policy.with_attractor(attractor)
+        moved._setup()  # the new target must lie outside the obstacles
+        return moved
+
+    def velocity_function(self, *, max_speed=None, target=None):
         """A fast ``x -> u`` for one state at a time (a control loop's step).
 
         The checks run once here; the returned function skips them, and
@@ -267,14 +320,39 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
             barrier's constraint ``grad h . u >= -gamma h`` (``h > 0``
             outside the obstacles), as it keeps the policy's Lyapunov
             decrease.
+        target : callable, default=None
+            A target that moves at run time, ``target() -> (n_dims,)``: the
+            policy's reference velocity is its field translated there (the
+            policy's ``velocity_function(target=target)``), then filtered
+            against the obstacles, which do not move. A target inside an
+            obstacle cannot be reached; nothing checks it at run time.
+            ``None``: the policy's ``attractor_``.
 
         Returns
         -------
         step : callable
+
+        Raises
+        ------
+        TypeError
+            If ``target`` is given and the policy has no
+            ``velocity_function(target=...)`` (a pipeline).
         """
         limited = one_state_speed_limit(max_speed)
         setup = self._setup()
-        fast, qp = unchecked_velocity(setup[0]), self._workspace(setup)
+        if target is None:
+            fast = unchecked_velocity(setup[0])
+        elif not hasattr(setup[0], "velocity_function"):
+            raise TypeError(
+                f"a moving target needs the policy's velocity_function(target=...); "
+                f"{type(setup[0]).__name__} has none."
+            )
+        else:
+            moving = setup[0].velocity_function(target=target)
+
+            def fast(x):
+                return moving(x[0])[None]
+        qp = self._workspace(setup)
 
         def step(x):
             x = np.asarray(x, dtype=float).reshape(1, -1)

@@ -108,7 +108,8 @@ class ArmRollout:
     joint_command : ndarray of shape (n_steps, 7)
         Joint velocities sent to the motors (rad/s), after the limits.
     target : ndarray of shape (3,)
-        World position (m) of the policy's attractor.
+        World position (m) of the policy's attractor (the target's last
+        position, for a moving target).
     pushes : tuple of Push
         The perturbations applied.
     target_radius : float
@@ -135,6 +136,10 @@ class ArmRollout:
     final_angle_error : float
         Angle (degrees) of the last orientation from ``target_orientation``;
         ``nan`` for a position policy.
+    target_path : ndarray of shape (n_steps + 1, 3) or None
+        World position (m) of a moving target at each time (``run_policy``'s
+        ``target``); ``None`` for a fixed one. ``final_error`` and
+        ``reach_time`` are then measured to it.
 
     Examples
     --------
@@ -167,6 +172,7 @@ class ArmRollout:
     target_orientation: np.ndarray = None
     target_angle: float = 2.0
     final_angle_error: float = np.nan
+    target_path: np.ndarray = None
 
     @property
     def reached(self):
@@ -199,22 +205,44 @@ def _settling_time(time, distance, target_radius, after):
     return float(time[outside[-1] + 1])
 
 
-def _velocity_function(estimator, start):
-    """``predict`` of the estimator, checked once on ``start``.
+def _velocity_function(estimator, start, target=None):
+    """``predict`` of the estimator, checked once on ``start``; with ``target``
+    (``() -> current target``), its field translated there at every call.
 
     For the package's own estimators the per-step call skips scikit-learn's
     input validation (half the cost of a control step): the loop only ever
     passes one finite row of the fitted dimension.
     """
     estimator.predict(start[None])  # not fitted or wrong dimension: raise here
+    if target is not None:
+        if not hasattr(estimator, "velocity_function"):
+            raise TypeError(
+                "a moving target needs the estimator's velocity_function(target=...) "
+                f"(every estimator of this package has it); {type(estimator).__name__} "
+                "has none."
+            )
+        moving = estimator.velocity_function(target=target)
+        return lambda z: moving(z[0])[None]
     if isinstance(estimator, SafetyFilter):
         return estimator.velocity_function()
     return unchecked_velocity(estimator)
 
 
+def _target_path(target, time, n_dims):
+    """A moving target's positions at ``time`` (policy units), checked."""
+    path = np.array([np.asarray(target(t), dtype=float).ravel() for t in time])
+    if path.shape != (len(time), n_dims) or not np.all(np.isfinite(path)):
+        raise ValueError(
+            f"target(t) must return a finite position of {n_dims} coordinates at every "
+            f"time; got {path.shape[1:] if path.ndim > 1 else path.shape} or non-finite "
+            "values."
+        )
+    return path
+
+
 def run_policy(estimator, start, *, arm, task_map, n_steps=2400, pushes=(),
                max_speed=None, target_radius=0.01, obstacles=(), max_angular_speed=None,
-               target_angle=2.0):
+               target_angle=2.0, target=None):
     """Drive the arm with a fitted velocity field, closed loop, from ``start``.
 
     A position policy drives the end effector's position, the gripper held
@@ -271,6 +299,16 @@ def run_policy(estimator, start, *, arm, task_map, n_steps=2400, pushes=(),
     target_angle : float, default=2.0
         Pose policies: angle (degrees) to the target orientation that
         counts as reached, with ``target_radius``.
+    target : callable, default=None
+        Position policies: a target that moves during the motion,
+        ``target(t)`` the target at time ``t`` (s) in the policy's
+        coordinates. At every step the policy's field is translated there
+        (its ``velocity_function(target=...)``, the translation of
+        :meth:`~plyds_sklearn.PolynomialDSRegressor.with_attractor`: each
+        translated field is certified, the tracking while the target moves
+        is not). ``final_error`` and ``reach_time`` are measured to the
+        moving target, whose path is ``ArmRollout.target_path``. ``None``:
+        the fixed target at the task map's origin.
 
     Returns
     -------
@@ -282,7 +320,11 @@ def run_policy(estimator, start, *, arm, task_map, n_steps=2400, pushes=(),
         If ``start`` does not match the map's dimension (or is not a pose
         for a pose policy) or lies outside the arm's workspace, or
         ``n_steps``, ``target_radius``, ``max_angular_speed`` or
-        ``target_angle`` is not positive.
+        ``target_angle`` is not positive, or ``target(t)`` is not a finite
+        position of the policy's dimension.
+    TypeError
+        If ``target`` is not callable, is given for a pose policy, or the
+        estimator has no ``velocity_function(target=...)``.
 
     Examples
     --------
@@ -300,7 +342,13 @@ def run_policy(estimator, start, *, arm, task_map, n_steps=2400, pushes=(),
     if not isinstance(task_map, TaskSpaceMap):
         raise TypeError(f"task_map must be a TaskSpaceMap; got {type(task_map).__name__}.")
     start = np.asarray(start, dtype=float).ravel()
+    if target is not None and not callable(target):
+        raise TypeError(f"target must be a callable t -> position or None; got "
+                        f"{type(target).__name__}.")
     if _is_pose_policy(estimator, start):
+        if target is not None:
+            raise TypeError("a moving target is for position policies only; a pose "
+                            "policy's target orientation cannot be moved by run_policy.")
         return _run_pose_policy(
             estimator, start, arm=arm, task_map=task_map, n_steps=n_steps,
             pushes=pushes, max_speed=max_speed, target_radius=target_radius,
@@ -332,10 +380,13 @@ def run_policy(estimator, start, *, arm, task_map, n_steps=2400, pushes=(),
             if isinstance(obstacle, Sphere):
                 arm.add_ball(task_map.to_world(obstacle.center)[0],
                              obstacle.radius * task_map.scale)
-    velocity_of = _velocity_function(estimator, start)
-    arm.move_to(task_map.to_world(start)[0])
     n_steps = int(n_steps)
     time = arm.dt * np.arange(n_steps + 1)
+    goal = None if target is None else _target_path(target, time, task_map.n_dims)
+    current = [0]  # the step whose target the moving field follows
+    velocity_of = _velocity_function(
+        estimator, start, None if goal is None else (lambda: goal[current[0]]))
+    arm.move_to(task_map.to_world(start)[0])
     position = np.empty((n_steps + 1, 3))
     joints = np.empty((n_steps + 1, 7))
     command = np.empty((n_steps, 3))
@@ -347,6 +398,7 @@ def run_policy(estimator, start, *, arm, task_map, n_steps=2400, pushes=(),
         if k == n_steps:
             break
         push = next((p for p in pushes if p.active(time[k])), None)
+        current[0] = k
         if push is not None:
             velocity = push.velocity
         else:
@@ -358,15 +410,18 @@ def run_policy(estimator, start, *, arm, task_map, n_steps=2400, pushes=(),
         command[k] = velocity
         joint_command[k] = arm.step(velocity)
 
-    distance = np.linalg.norm(position - task_map.origin, axis=1)
+    target_path = None if goal is None else task_map.to_world(goal)
+    aim = task_map.origin if goal is None else target_path
+    distance = np.linalg.norm(position - aim, axis=1)
     last_push = max((p.time + p.duration for p in pushes), default=0.0)
     return ArmRollout(
         time=time, position=position, policy_position=task_map.to_policy(position),
         command=command, joint_positions=joints, joint_command=joint_command,
-        target=task_map.origin.copy(), pushes=pushes,
+        target=(task_map.origin if goal is None else target_path[-1]).copy(), pushes=pushes,
         target_radius=float(target_radius),
         final_error=float(distance[-1]),
         reach_time=_settling_time(time, distance, target_radius, last_push),
+        target_path=target_path,
     )
 
 

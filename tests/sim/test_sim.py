@@ -297,3 +297,28 @@ def test_rollout_lasts_n_steps_of_the_arm_and_settles_within_target_radius(arm,
     wide = run_policy(policy, start, arm=arm, task_map=TaskSpaceMap.lasa(), n_steps=480,
                       target_radius=radius)
     assert wide.target_radius == radius and wide.reached
+
+
+def test_the_arm_follows_a_moving_target_and_settles_on_it(arm, sine_policy):
+    sine, policy = sine_policy
+    lasa_map = TaskSpaceMap.lasa()
+    slide = np.array([0.0, 30.0])  # mm in the policy's plane, over the first 2 s
+
+    def target(t):
+        return policy.attractor_ + min(t / 2.0, 1.0) * slide
+
+    result = run_policy(policy, sine.demos[0].pos[0], arm=arm, task_map=lasa_map,
+                        n_steps=1920, target=target)
+    assert_allclose(result.target_path, lasa_map.to_world(
+        np.array([target(t) for t in result.time])))
+    assert_allclose(result.target, result.target_path[-1])
+    # measured to the moved target, which the fixed field would miss by 30 mm
+    assert result.reached and result.final_error < 0.01
+    final = result.policy_position[-1]
+    assert np.linalg.norm(final - policy.attractor_) > 20.0
+    with pytest.raises(TypeError, match="target must be a callable"):
+        run_policy(policy, sine.demos[0].pos[0], arm=arm, task_map=lasa_map, n_steps=10,
+                   target=policy.attractor_)
+    with pytest.raises(ValueError, match=r"target\(t\) must return a finite position"):
+        run_policy(policy, sine.demos[0].pos[0], arm=arm, task_map=lasa_map, n_steps=10,
+                   target=lambda t: [0.0, 0.0, 0.0])
