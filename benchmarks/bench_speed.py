@@ -267,9 +267,14 @@ def main(argv=None):
         print(f"{name:<26} velocity_function {fast:7.2f} us  predict {slow:7.2f} us  "
               f"ratio {fast / slow:5.3f}{goal}")
     print_c_export_speed(policies, repeats)
-    print_warm_refits(["Sine"] if args.quick else ["Sine", "CShape", "Angle", "NShape"],
+    print_warm_refits(["Sine"] if args.quick else ["Sine", "CShape", "Angle", "NShape", "GShape", "Worm"],
                       repeats)
     return rows
+
+
+def _solves(model):
+    n = len(model.fit_history_)
+    return f"{n} solve" + ("" if n == 1 else "s")
 
 
 def print_warm_refits(motions, repeats):
@@ -297,8 +302,8 @@ def print_warm_refits(motions, repeats):
                                     repeats)
         warm_mse = paper_mse(y[test], warm.predict(X[test]))
         cold_mse = paper_mse(y[test], cold.predict(X[test]))
-        print(f"{name:<8} warm {warm_time:6.2f} s ({len(warm.fit_history_)} solves)  cold "
-              f"{cold_time:6.2f} s ({len(cold.fit_history_)} solves)  speed-up "
+        print(f"{name:<8} warm {warm_time:6.2f} s ({_solves(warm)})  cold "
+              f"{cold_time:6.2f} s ({_solves(cold)})  speed-up "
               f"{cold_time / warm_time:4.2f}  held-out MSE {warm_mse:.4g} vs {cold_mse:.4g} "
               f"({100 * (warm_mse / cold_mse - 1):+.2f}%)")
 

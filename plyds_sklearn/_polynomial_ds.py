@@ -166,8 +166,10 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         carried into the new per-axis coordinates
         (:func:`~plyds_sklearn._core._lyapunov.rescaled_lyapunov_gram`), as
         its only start: the data V-steps and the other start's f-step are
-        skipped, then the alternation refines as usual, and the result is
-        proved as any fit. A cold fit is made instead where the dimension,
+        skipped, and the alternation refines only while a round can still
+        lower the objective by more than ``tol`` (none once the first f-step
+        is within ``tol`` of the unconstrained minimum, which no round can
+        go below); the result is proved as any fit. A cold fit is made instead where the dimension,
         the degrees or ``lyapunov="quadratic"`` leave nothing to reuse, or
         the attractor moved by more than a tenth of ``scale_`` (an added
         demonstration moves the ``"auto"`` target a little, and keeps the
@@ -415,7 +417,8 @@ class PolynomialDSRegressor(_BasePolynomialDS):
         Z, Zdot, weights = self._training_data(
             *demos, tube_width=self.tube_width, lead_in=self.lead_in,
             trim_start=self.trim_start)
+        warm = self._warm_start_cache(previous, alpha, beta)
         result = fit_certified_field(
-            Z, Zdot, sample_weight=weights, cache=self._warm_start_cache(previous, alpha, beta),
+            Z, Zdot, sample_weight=weights, cache=warm, stop_at_floor=warm is not None,
             **self._fit_options(alpha, beta, smoothing, demos))
         return self._store_fit(result, smoothing, demos)

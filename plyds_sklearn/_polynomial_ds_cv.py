@@ -718,9 +718,9 @@ class PolynomialDSRegressorCV(_BasePolynomialDS):
             if key not in refits:
                 Z, Zdot, weights = self._training_data(
                     *demos, **{name: params[name] for name in PRIOR_KEYS})
+                warm = self._warm_start_cache(previous, params["alpha"], params["beta"])
                 refits[key] = fit_certified_field(
-                    Z, Zdot, sample_weight=weights,
-                    cache=self._warm_start_cache(previous, params["alpha"], params["beta"]),
+                    Z, Zdot, sample_weight=weights, cache=warm, stop_at_floor=warm is not None,
                     **self._fit_options(params["alpha"], params["beta"],
                                          params["smoothing"], demos),
                 )

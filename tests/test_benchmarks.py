@@ -187,4 +187,4 @@ def test_quick_speed_benchmark_prints_every_figure(lasa_benchmark, capsys):
     # the compiled C export, or why not
     assert (len(re.findall(r" C +\d+\.\d+ ns  velocity_function", out)) == 3
             or "no C compiler (cc): skipped" in out)
-    assert re.search(r"Sine +warm +\d+\.\d+ s \(\d+ solves\)  cold", out)
+    assert re.search(r"Sine +warm +\d+\.\d+ s \(\d+ solves?\)  cold", out)

@@ -59,3 +59,25 @@ def test_the_starts_f_steps_in_threads_give_the_serial_fit(monkeypatch):
     assert len(v_steps) == 2 and list(f_steps) == [
         step.replace("V-step (data, ", "f-step (data (") + ")" for step in v_steps
     ]
+
+
+def test_one_blas_thread_limits_the_main_thread_only():
+    import threading
+
+    from plyds_sklearn._core._threads import blas_threads, one_blas_thread
+
+    before = blas_threads()
+    with one_blas_thread():
+        assert blas_threads() == 1
+    assert blas_threads() == before
+    seen = []
+
+    def worker():
+        # a process-wide limit from a worker thread could outlive its caller's
+        with one_blas_thread():
+            seen.append(blas_threads())
+
+    thread = threading.Thread(target=worker)
+    thread.start()
+    thread.join()
+    assert seen == [before]

@@ -102,3 +102,27 @@ def test_the_cv_refit_starts_warm_and_chooses_as_a_cold_search(lasa):
     warm_mse = paper_mse(y[test], warm.predict(X[test]))
     cold_mse = paper_mse(y[test], cold.predict(X[test]))
     assert warm_mse <= 1.01 * cold_mse, (warm_mse, cold_mse)
+
+
+def test_no_refinement_round_starts_once_the_objective_is_at_its_floor():
+    from plyds_sklearn._core._certified_fit import (
+        field_objective,
+        fit_certified_field,
+        unconstrained_coefficients,
+    )
+
+    # samples of a stable linear field: the unconstrained fit is certified already
+    rng = np.random.default_rng(0)
+    Z = rng.uniform(-1, 1, size=(400, 2))
+    Zdot = Z @ np.array([[-1.0, 0.4], [-0.4, -0.8]]).T + 0.01 * rng.normal(size=Z.shape)
+    options = dict(alpha=2, beta=1, tol=1e-2)
+    full = fit_certified_field(Z, Zdot, **options)
+    short = fit_certified_field(Z, Zdot, stop_at_floor=True, **options)
+    assert full.n_iter >= 1 and short.n_iter == 0
+    assert len(short.history) < len(full.history)
+    assert short.certificate.verified and short.certificate.proof == "exact"
+    floor = field_objective(short.field_loss, unconstrained_coefficients(short.field_loss))
+    reached = field_objective(short.field_loss, short.coef)
+    # within tol of the floor, hence within tol of what any round could reach
+    assert floor <= reached <= floor / (1 - options["tol"])
+    assert field_objective(full.field_loss, full.coef) >= floor * (1 - 1e-9)

@@ -604,6 +604,7 @@ def fit_certified_field(
     exact=True,
     decay_rate=0.0,
     terminal_rate=0.0,
+    stop_at_floor=False,
 ):
     """Fit ``zdot = f(z)`` and a Lyapunov function certifying ``z -> 0``.
 
@@ -654,6 +655,14 @@ def fit_certified_field(
         linearisation at the target (:func:`add_terminal_rate`): near the
         target the distance decays at least as ``exp(-r t)``. It shapes the
         fit only; the proof does not depend on it.
+    stop_at_floor : bool, default=False
+        Start no refinement round that cannot pass its own test: the
+        objective cannot fall below the unconstrained minimum of the same
+        loss (:func:`unconstrained_coefficients`; the decrease condition and
+        the elastic net only add to it), so once the best pair is within
+        ``tol`` of it no round can lower it by more than ``tol``. A warm
+        start (``warm_start=True``) sets it: from the previous ``V`` the
+        first f-step is often there already.
 
     Returns
     -------
@@ -695,7 +704,8 @@ def fit_certified_field(
             # the data V left no certified field: start from a feasible pair
             selection.consider(fitter.field_step(Q_quadratic, "quadratic"))
         if selection.best is not None:
-            n_iter = _refine(fitter, selection, max_iter=max_iter, tol=tol)
+            n_iter = _refine(fitter, selection, max_iter=max_iter, tol=tol,
+                             stop_at_floor=stop_at_floor)
     chosen = selection.best if selection.best is not None else selection.last
     if chosen is None:
         statuses = "; ".join(f"{h['step']}: {h['status']}" for h in fitter.history)
@@ -721,12 +731,18 @@ def fit_certified_field(
     )
 
 
-def _refine(fitter, selection, *, max_iter, tol):
+def _refine(fitter, selection, *, max_iter, tol, stop_at_floor=False):
     """Alternate margin V-steps and f-steps from the best pair while each
     round lowers the objective by more than ``tol`` (at most ``max_iter``);
-    returns the number of rounds run."""
+    returns the number of rounds run. ``stop_at_floor``: no round once the
+    best objective is within ``tol`` of the unconstrained minimum, which no
+    round can go below (see :func:`fit_certified_field`)."""
+    floor = (field_objective(fitter.field_loss, unconstrained_coefficients(fitter.field_loss))
+             if stop_at_floor else -np.inf)
     for n_iter in range(1, max_iter + 1):
         best = selection.best
+        if best.objective - floor <= tol * best.objective:
+            return n_iter - 1
         Q = fitter.lyapunov_step(
             lyapunov_margin_program(fitter.structure, best.coef / fitter.speed_scale,
                                     eps=fitter.eps, decay=fitter.decay),

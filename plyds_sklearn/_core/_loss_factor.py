@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy import linalg
 
-from ._threads import map_in_threads
+from ._threads import map_in_threads, one_blas_thread
 
 __all__ = ["LossFactor", "leading_factor", "regression_factor", "sample_factor"]
 
@@ -48,8 +48,10 @@ class LossFactor(NamedTuple):
 
 
 def _triangular_factor(block):
-    """``R`` (``min(rows, cols)`` rows) of a Householder QR of ``block``."""
-    raw = linalg.qr(block, mode="raw", overwrite_a=True, check_finite=False)[0][0]
+    """``R`` (``min(rows, cols)`` rows) of a Householder QR of ``block``, on one
+    BLAS thread (:func:`~._threads.one_blas_thread`)."""
+    with one_blas_thread():
+        raw = linalg.qr(block, mode="raw", overwrite_a=True, check_finite=False)[0][0]
     return np.triu(raw[: block.shape[1]])
 
 

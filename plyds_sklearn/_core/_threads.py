@@ -7,12 +7,15 @@ one in a worker that limits it (a benchmark or search worker), so nested
 parallelism does not oversubscribe the cores.
 """
 
+import contextlib
 import threading
 
 from joblib import Parallel, delayed
-from threadpoolctl import threadpool_info, threadpool_limits
+from threadpoolctl import ThreadpoolController, threadpool_info, threadpool_limits
 
-__all__ = ["blas_threads", "map_in_threads"]
+__all__ = ["blas_threads", "map_in_threads", "one_blas_thread"]
+
+_CONTROLLER = []  # one ThreadpoolController, made on first use (1.5 ms)
 
 
 def blas_threads():
@@ -40,3 +43,19 @@ def map_in_threads(function, items, *, min_items=2):
         return Parallel(n_jobs=n_threads, prefer="threads")(
             delayed(function)(item) for item in items
         )
+
+
+def one_blas_thread():
+    """A context in which BLAS runs on one thread, entered from the main thread.
+
+    For the small dense factorisations of a fit (a QR of a few thousand rows
+    and tens of columns: 3 ms on one thread, 30 ms on two of this package's
+    reference machine when the other core is busy, so a second thread buys
+    nothing idle and costs 10x under load). From another thread it does
+    nothing: the limit is process-wide (see :func:`map_in_threads`).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return contextlib.nullcontext()
+    if not _CONTROLLER:
+        _CONTROLLER.append(ThreadpoolController())
+    return _CONTROLLER[0].limit(limits=1, user_api="blas")
