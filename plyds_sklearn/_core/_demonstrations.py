@@ -57,6 +57,8 @@ _FRAGMENT_FRACTION = 0.1
 # covered_demonstrations: demonstrations that pass within this fraction of the
 # data's extent of each other cover the same ground
 _COVER_RADIUS = 0.01
+# largest (samples x demonstrations) table of who passes where (bytes)
+_MAX_COVER_TABLE = 50_000_000
 # two chains are joined across a gap of at most this many median links
 _JOIN_STEPS = 5.0
 
@@ -579,12 +581,22 @@ def covered_demonstrations(X, demos, *, radius=_COVER_RADIUS):
     passing = np.ones(len(X))  # its own demonstration
     if n_demos > 1 and extent > 0:
         pairs = cKDTree(X).query_pairs(radius * extent, output_type="ndarray")
-        pairs = pairs[labels[pairs[:, 0]] != labels[pairs[:, 1]]]
-        # each (sample, other demonstration) once, both ways round
-        sample = np.concatenate([pairs[:, 0], pairs[:, 1]])
-        other = np.concatenate([labels[pairs[:, 1]], labels[pairs[:, 0]]])
-        seen = np.unique(sample * n_demos + other)
-        passing += np.bincount(seen // n_demos, minlength=len(X))
+        first, second = labels[pairs[:, 0]], labels[pairs[:, 1]]
+        apart = first != second
+        pairs, first, second = pairs[apart], first[apart], second[apart]
+        # each (sample, other demonstration) once, both ways round: marked in a
+        # table where it fits (many demonstrations along one route give tens of
+        # millions of pairs, which sorting for np.unique took seconds over)
+        if len(X) * n_demos <= _MAX_COVER_TABLE:
+            seen = np.zeros((len(X), n_demos), dtype=bool)
+            seen[pairs[:, 0], second] = True
+            seen[pairs[:, 1], first] = True
+            passing += seen.sum(axis=1)
+        else:
+            sample = np.concatenate([pairs[:, 0], pairs[:, 1]])
+            other = np.concatenate([second, first])
+            marked = np.unique(sample * n_demos + other)
+            passing += np.bincount(marked // n_demos, minlength=len(X))
     counted = np.array([len(demo) for demo in demos])
     counted = counted >= _FRAGMENT_FRACTION * np.median(counted)
     reference = np.median(lengths[counted])
