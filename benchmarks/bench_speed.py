@@ -32,7 +32,10 @@ Prints, in one run on this machine (medians of ``--repeats`` runs):
    ``velocity_function`` (skipped without a C compiler);
 7. a warm refit (``warm_start=True``) after one more demonstration (LASA
    demonstrations 0-3, then 0-4) against a cold fit on 0-4: time, conic
-   solves and the held-out velocity MSE on 5-6.
+   solves and the held-out velocity MSE on 5-6;
+8. with the ``neural`` extra, one RK4 step of 200 starts of ``SDSEFRegressor``
+   against one of the default ``PolynomialDSRegressor``, on Sine and NShape
+   (issue "SDS-EF faithful": at most 50x).
 
 Targets (issue "Speed"): ratio <= 3 at the defaults on 7 000 and 70 000
 samples, 7-D alpha=2 certified in <= 5 s, the CV search with one prior setting <=
@@ -269,6 +272,8 @@ def main(argv=None):
     print_c_export_speed(policies, repeats)
     print_warm_refits(["Sine"] if args.quick else ["Sine", "CShape", "Angle", "NShape", "GShape", "Worm"],
                       repeats)
+    if not args.quick:
+        print_sdsef_steps(["Sine", "NShape"], repeats)
     return rows
 
 
@@ -306,6 +311,41 @@ def print_warm_refits(motions, repeats):
               f"{cold_time:6.2f} s ({_solves(cold)})  speed-up "
               f"{cold_time / warm_time:4.2f}  held-out MSE {warm_mse:.4g} vs {cold_mse:.4g} "
               f"({100 * (warm_mse / cold_mse - 1):+.2f}%)")
+
+
+def print_sdsef_steps(motions, repeats, n_starts=200, n_steps=20):
+    """One RK4 step of SDS-EF against one of the default PLYDS field (section 8).
+
+    The cost of evaluating the flow depends on its architecture only, not on
+    its trained weights, so SDS-EF is fitted for 20 epochs here (seconds, not
+    a minute); its defaults otherwise. Skipped without the neural extra.
+    """
+    try:
+        from plyds_sklearn.neural import SDSEFRegressor
+
+        SDSEFRegressor(max_iter=1).fit(np.array([[1.0, 0.0], [0.5, 0.0], [0.0, 0.0]]),
+                                       np.array([[-1.0, 0.0], [-1.0, 0.0], [0.0, 0.0]]))
+    except ImportError as error:
+        print(f"\nSDS-EF step cost: skipped ({error})")
+        return
+    print(f"\nSDS-EF vs PolynomialDSRegressor: one RK4 step of {n_starts} starts (rollouts of "
+          f"{n_steps} steps, median of {repeats}), ms per step (target <= 50x)")
+    for name in motions:
+        motion = load_lasa(name)
+        X, y, g = motion.data, motion.target, motion.groups
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            plyds = PolynomialDSRegressor().fit(X, y, groups=g)
+            sdsef = SDSEFRegressor(max_iter=20, random_state=0).fit(X, y, groups=g)
+        starts = X[np.random.default_rng(2).integers(len(X), size=n_starts)]
+        per_step = {}
+        for label, model in (("SDS-EF", sdsef), ("PLYDS", plyds)):
+            model.rollout(starts, dt=motion.dt, n_steps=2)  # warm-up, not timed
+            per_step[label] = median_time(
+                lambda: model.rollout(starts, dt=motion.dt, n_steps=n_steps), repeats) / n_steps
+        print(f"{name:<8} SDS-EF {1e3 * per_step['SDS-EF']:7.3f} ms  PLYDS "
+              f"{1e3 * per_step['PLYDS']:7.3f} ms  ratio "
+              f"{per_step['SDS-EF'] / per_step['PLYDS']:6.1f}")
 
 
 def print_c_export_speed(policies, repeats, n_states=100_000):
