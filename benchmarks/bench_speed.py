@@ -338,14 +338,15 @@ def print_sdsef_steps(motions, repeats, n_starts=200, n_steps=20):
             plyds = PolynomialDSRegressor().fit(X, y, groups=g)
             sdsef = SDSEFRegressor(max_iter=20, random_state=0).fit(X, y, groups=g)
         starts = X[np.random.default_rng(2).integers(len(X), size=n_starts)]
-        per_step = {}
-        for label, model in (("SDS-EF", sdsef), ("PLYDS", plyds)):
+        for model in (sdsef, plyds):
             model.rollout(starts, dt=motion.dt, n_steps=2)  # warm-up, not timed
-            per_step[label] = median_time(
-                lambda: model.rollout(starts, dt=motion.dt, n_steps=n_steps), repeats) / n_steps
-        print(f"{name:<8} SDS-EF {1e3 * per_step['SDS-EF']:7.3f} ms  PLYDS "
-              f"{1e3 * per_step['PLYDS']:7.3f} ms  ratio "
-              f"{per_step['SDS-EF'] / per_step['PLYDS']:6.1f}")
+        # interleaved, so that a slow spell of the machine hits both alike
+        times = np.array([[median_time(lambda: model.rollout(starts, dt=motion.dt,
+                                                             n_steps=n_steps), 1) / n_steps
+                           for model in (sdsef, plyds)] for _ in range(repeats)])
+        slow, fast = np.median(times, axis=0)
+        print(f"{name:<8} SDS-EF {1e3 * slow:7.3f} ms  PLYDS {1e3 * fast:7.3f} ms  ratio "
+              f"{np.median(times[:, 0] / times[:, 1]):6.1f} (median of the {repeats} ratios)")
 
 
 def print_c_export_speed(policies, repeats, n_states=100_000):
