@@ -1,5 +1,6 @@
 """SDSEFRegressor: stable dynamical systems through Euclideanizing flows."""
 
+import contextlib
 import warnings
 from numbers import Integral, Real
 
@@ -10,6 +11,7 @@ from sklearn.utils import check_random_state
 
 from .._base import DynamicalSystemMixin
 from .._core._scales import rms_speed
+from .._core._threads import one_blas_thread
 from .._core._tube import start_transient_mask
 from ..utils._sklearn import Interval, StrOptions, _fit_context, check_is_fitted
 from ._flow import (
@@ -24,6 +26,10 @@ from ._flow import (
 )
 
 __all__ = ["SDSEFRegressor"]
+
+# rows from which a field evaluation runs BLAS on one thread
+_ONE_THREAD_ROWS = 16
+_NO_LIMIT = contextlib.nullcontext()
 
 
 def evenly_spaced(n_samples, max_samples):
@@ -444,8 +450,11 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         workspace = {}
 
         def field(W):
-            return unit * flow_velocity(np, params, W, origin, potential=potential,
-                                        delta=delta, tables=tables, workspace=workspace)
+            # products of a few hundred rows: a second BLAS thread measured 2x
+            # slower with the other core busy (one-state calls skip the limit)
+            with one_blas_thread() if len(W) >= _ONE_THREAD_ROWS else _NO_LIMIT:
+                return unit * flow_velocity(np, params, W, origin, potential=potential,
+                                            delta=delta, tables=tables, workspace=workspace)
 
         return field
 
