@@ -269,7 +269,10 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
       coordinates.
 
     The loss is evaluated in float32 by PyTorch; ``predict`` evaluates the
-    same field in float64. A model pickled before ``potential`` existed
+    same field in float64. Training runs PyTorch and BLAS on one thread and
+    restores the caller's settings afterwards: an epoch's arrays are small,
+    and one thread measured 1.6x faster than two on an idle 2-core machine,
+    4x beside a busy core. A model pickled before ``potential`` existed
     loads as what it was fitted as: the quadratic potential in isotropic
     coordinates, without smoothing or trimming.
 

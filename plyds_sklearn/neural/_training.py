@@ -1,8 +1,12 @@
 """Fitting the SDS-EF weights with PyTorch (imported only when a fit needs it)."""
 
+import contextlib
+import threading
+
 import numpy as np
 
 from ._flow import LOSSES, coupling_tables, flow_velocity, latent_origin
+from .._core._threads import one_blas_thread
 from ..utils._optional import import_optional
 
 __all__ = ["LOSSES", "fit_flow"]
@@ -23,8 +27,35 @@ def _data_loss(torch, residual, weights, loss):
     return weights @ per_sample
 
 
-def fit_flow(params, Z, Zdot, weights, *, learning_rate, max_iter, l2, clip_value,
-             n_iter_no_change, tol, potential="quadratic", delta=0.0, loss="squared"):
+@contextlib.contextmanager
+def _one_thread(torch):
+    """PyTorch and BLAS on one thread, from the main thread (both settings are
+    process-wide). An epoch's arrays are a thousand rows by a few hundred
+    columns: 100 epochs on Sine took 7.3 s on one thread against 11.5 s on
+    two on the idle 2-core reference machine, 7.1 s against 28 s beside a
+    busy core."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with one_blas_thread():
+            yield
+    finally:
+        torch.set_num_threads(previous)
+
+
+def fit_flow(params, Z, Zdot, weights, **options):
+    """Adam on the weighted velocity error, full batch, in float32, on one
+    thread (:func:`_one_thread`); the parameters as :func:`_fit_flow`'s."""
+    torch = import_optional("torch", extra="neural", caller="SDSEFRegressor.fit")
+    with _one_thread(torch):
+        return _fit_flow(torch, params, Z, Zdot, weights, **options)
+
+
+def _fit_flow(torch, params, Z, Zdot, weights, *, learning_rate, max_iter, l2, clip_value,
+              n_iter_no_change, tol, potential="quadratic", delta=0.0, loss="squared"):
     """Adam on the weighted velocity error, full batch, in float32.
 
     Parameters
@@ -59,7 +90,6 @@ def fit_flow(params, Z, Zdot, weights, *, learning_rate, max_iter, l2, clip_valu
         coupling layer under- or overflowing in float32); the parameters
         returned are then those of the lowest loss before it.
     """
-    torch = import_optional("torch", extra="neural", caller="SDSEFRegressor.fit")
     tensors = {key: torch.tensor(value, dtype=torch.float32) for key, value in params.items()}
     learned = [tensors[key] for key in tensors if key in LEARNED or key.startswith("speed_")]
     for tensor in learned:

@@ -251,3 +251,31 @@ def test_a_non_finite_loss_stops_training_with_the_best_weights(sine, monkeypatc
     monkeypatch.setattr(_training, "flow_velocity", flow_velocity)
     untrained = _small(max_iter=1).fit(X, y)
     assert model.score(X, y) > untrained.score(X, y) + 0.1
+
+
+def test_training_runs_on_one_thread_and_restores_the_settings(sine):
+    import torch
+    from threadpoolctl import threadpool_info
+
+    from plyds_sklearn.neural import _training
+
+    _, X, y = sine
+    seen = []
+    original = _training._fit_flow
+
+    def spy(torch_module, *args, **kwargs):
+        blas = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+        seen.append((torch_module.get_num_threads(), max(blas, default=1)))
+        return original(torch_module, *args, **kwargs)
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        _training._fit_flow, before = spy, _training._fit_flow
+        SDSEFRegressor(max_iter=3, random_state=0).fit(X, y)
+    finally:
+        _training._fit_flow = before
+        after = torch.get_num_threads()
+        torch.set_num_threads(threads)
+    assert seen == [(1, 1)]  # an epoch's arrays are small: one thread is faster
+    assert after == 2  # the caller's setting is back
