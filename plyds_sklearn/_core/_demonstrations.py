@@ -57,8 +57,6 @@ _FRAGMENT_FRACTION = 0.1
 # covered_demonstrations: demonstrations that pass within this fraction of the
 # data's extent of each other cover the same ground
 _COVER_RADIUS = 0.01
-# largest (samples x demonstrations) table of who passes where (bytes)
-_MAX_COVER_TABLE = 50_000_000
 # two chains are joined across a gap of at most this many median links
 _JOIN_STEPS = 5.0
 
@@ -530,6 +528,29 @@ def count_demonstrations(demos):
     return max(int(np.sum(lengths >= _FRAGMENT_FRACTION * np.median(lengths))), 1)
 
 
+def _other_demonstrations_near(X, demos, labels, radius):
+    """How many demonstrations other than its own pass within ``radius`` of
+    each sample: for each demonstration, one nearest-neighbour query (bounded
+    by ``radius``) of the samples in its box widened by ``radius``.
+
+    A bounded nearest-neighbour query costs a descent of the tree, however
+    many points lie within ``radius``; enumerating the pairs within
+    ``radius`` costs each pair, tens of millions where many demonstrations
+    follow one route (70 000 samples of 70 demonstrations: 7.9 s, here
+    about a tenth of it).
+    """
+    passing = np.zeros(len(X))
+    for label, demo in enumerate(demos):
+        points = X[demo]
+        low, high = points.min(axis=0) - radius, points.max(axis=0) + radius
+        near = np.flatnonzero(np.all((X >= low) & (X <= high), axis=1) & (labels != label))
+        if near.size:
+            # the bound is exclusive; a hair above it, then "at most radius"
+            distance = cKDTree(points).query(X[near], distance_upper_bound=radius * (1 + 1e-9))[0]
+            passing[near[distance <= radius]] += 1
+    return passing
+
+
 def covered_demonstrations(X, demos, *, radius=_COVER_RADIUS):
     """How many demonstrations' worth of ground the demonstrations cover.
 
@@ -580,23 +601,7 @@ def covered_demonstrations(X, demos, *, radius=_COVER_RADIUS):
         lengths[label] = steps.sum()
     passing = np.ones(len(X))  # its own demonstration
     if n_demos > 1 and extent > 0:
-        pairs = cKDTree(X).query_pairs(radius * extent, output_type="ndarray")
-        first, second = labels[pairs[:, 0]], labels[pairs[:, 1]]
-        apart = first != second
-        pairs, first, second = pairs[apart], first[apart], second[apart]
-        # each (sample, other demonstration) once, both ways round: marked in a
-        # table where it fits (many demonstrations along one route give tens of
-        # millions of pairs, which sorting for np.unique took seconds over)
-        if len(X) * n_demos <= _MAX_COVER_TABLE:
-            seen = np.zeros((len(X), n_demos), dtype=bool)
-            seen[pairs[:, 0], second] = True
-            seen[pairs[:, 1], first] = True
-            passing += seen.sum(axis=1)
-        else:
-            sample = np.concatenate([pairs[:, 0], pairs[:, 1]])
-            other = np.concatenate([second, first])
-            marked = np.unique(sample * n_demos + other)
-            passing += np.bincount(marked // n_demos, minlength=len(X))
+        passing += _other_demonstrations_near(X, demos, labels, radius * extent)
     counted = np.array([len(demo) for demo in demos])
     counted = counted >= _FRAGMENT_FRACTION * np.median(counted)
     reference = np.median(lengths[counted])
