@@ -210,6 +210,14 @@ def test_a_safety_filter_moves_its_policy_and_keeps_its_obstacles(fitted, sine):
         assert_allclose(step(x), u, rtol=0, atol=1e-9 * max(1.0, np.abs(u).max()))
     with pytest.raises(ValueError, match="lies inside obstacles"):
         safe.with_attractor(disc.center)
+    # a filter fitted from its own policy: the moved one refits towards the new target
+    fitted_filter = SafetyFilter(PolynomialDSRegressor(alpha=2, beta=1), [disc]).fit(
+        X, policy.predict(X))
+    from plyds_sklearn.exceptions import DemonstrationWarning
+
+    with pytest.warns(DemonstrationWarning):  # the data do not end there: it says so
+        refitted = fitted_filter.with_attractor(new).fit(X, policy.predict(X))
+    assert_allclose(refitted.policy_.attractor_, new)
     piped = SafetyFilter(make_pipeline(FunctionTransformer(), PolynomialDSRegressor(
         alpha=2, beta=1)), [disc], gamma=1.0).fit(X, policy.predict(X))
     with pytest.raises(TypeError, match="has no with_attractor"):

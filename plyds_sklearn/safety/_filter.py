@@ -270,7 +270,8 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
         -------
         moved : SafetyFilter
             A copy of this filter whose fitted policy converges to
-            ``attractor``; this filter is unchanged.
+            ``attractor`` (its ``policy`` parameter too, so that a refit
+            aims there); this filter is unchanged.
 
         Raises
         ------
@@ -298,10 +299,11 @@ class SafetyFilter(RegressorMixin, BaseEstimator):
                 "coordinates the target is in)."
             )
         moved = copy.copy(self)
+        # the parameter too, so that a refit aims there (the moved policy's
+        # attractor parameter is the new target)
+        moved.policy = policy.with_attractor(attractor)
         if hasattr(self, "policy_"):
-            moved.policy_ = policy.with_attractor(attractor)
-        else:
-            moved.policy = policy.with_attractor(attractor)
+            moved.policy_ = moved.policy
         moved._setup()  # the new target must lie outside the obstacles
         return moved
 
