@@ -302,8 +302,8 @@ class DynamicalSystemMixin:
         >>> x = sine.data[100]
         >>> bool(np.allclose(step(x), model.predict(x[None])[0]))
         True
-        >>> bool(np.linalg.norm(step(np.array([-100.0, 40.0]))) <= 50.0)
-        True
+        >>> round(float(np.linalg.norm(step(np.array([-100.0, 40.0])))), 9)  # the limit
+        50.0
         """
         check_is_fitted(self)
         limited = one_state_speed_limit(max_speed)
