@@ -34,9 +34,14 @@ Jacobian, and ``J^-1 grad Phi`` by back-substitution through the layers'
 triangular Jacobians (no ``n x n`` matrices multiplied, no linear solve).
 The cosines and sines come from one tangent of the half angle,
 ``cos = 2 / (1 + h^2) - 1`` and ``sin = 2 h / (1 + h^2)`` with ``h =
-tan(arg / 2)``: NumPy evaluates ``tan`` in SIMD and ``cos``/``sin`` one
-value at a time (measured 0.12 ms against 2.8 ms for 80 000 arguments; the
-identities are exact to 4e-16). A planar flow (each layer moves one
+tan(arg / 2)``, one transcendental call instead of two (the identities are
+exact to 4e-16). How fast each is depends on the CPU: in float64, ``tan``
+against ``cos`` and ``sin`` measured 0.12 ms against 2.8 ms for 80 000
+arguments on a machine with AVX-512 (NumPy's vectorised ``tan``), 1.4 ms
+against 1.9 ms on an AVX2 one. In float32 (training) NumPy vectorises
+``sin`` and ``cos`` but not ``tan`` on AVX2 (0.65 ms each against 2.2-6.3
+ms for 400 000 arguments), so training takes ``cos`` and ``sin`` directly
+(:func:`_features_float32`). A planar flow (each layer moves one
 coordinate given the other) has its own lines, on vectors for many states
 and on Python floats for one (a control loop's step).
 
@@ -334,6 +339,8 @@ def _features(U, freq, phase, derivative=True, buffers=None):
         h, r = buffers
         np.matmul(U, freq, out=h)
     h += phase
+    if h.dtype == np.float32:
+        return _features_float32(h, r, derivative)
     np.tan(h, out=h)
     np.square(h, out=r)
     r += 1.0
@@ -342,6 +349,22 @@ def _features(U, freq, phase, derivative=True, buffers=None):
         return r, None
     h *= r
     return r, h
+
+
+def _features_float32(theta, r, derivative):
+    """:func:`_features` from ``theta`` in float32 (training), in place:
+    ``r = cos(theta)^2`` and ``h r = sin(theta) cos(theta)``. NumPy's float32
+    sine and cosine are vectorised where its float32 tangent is not (on the
+    AVX2 reference machine, 1000 x 400 arguments: 0.65 ms each against
+    2.2-6.3 ms for the tangent)."""
+    np.cos(theta, out=r)
+    if not derivative:
+        np.square(r, out=r)
+        return r, None
+    np.sin(theta, out=theta)
+    theta *= r
+    np.square(r, out=r)
+    return r, theta
 
 
 def _workspace_buffers(workspace, key, shape, dtype, count=2):

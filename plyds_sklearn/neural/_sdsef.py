@@ -187,8 +187,8 @@ class SDSEFRegressor(DynamicalSystemMixin, RegressorMixin, BaseEstimator):
         geometric mean (3.6x on Leaf_2).
     max_iter : int, default=1000
         Full-batch epochs at most (the original's 5000 cost 5x the CPU of a
-        fit; an epoch of 1000 samples takes about 30-40 ms of one core, a
-        default fit 35-50 s).
+        fit; an epoch of 1000 samples of a 2-D motion took 60 ms of one
+        core of the AVX2 reference machine, a default fit about 60 s).
     l2 : float, default=1e-3
         L2 weight on the learned parameters (the original's regulariser is
         1e-10). Far from the data, the random features do not fade, and

@@ -9,6 +9,7 @@ from torch_threads import one_torch_thread  # noqa: F401 (an autouse fixture)
 
 from plyds_sklearn.neural import SDSEFRegressor
 from plyds_sklearn.neural._flow import (
+    _features,
     coupling_tables,
     flow_forward,
     flow_velocity,
@@ -53,6 +54,24 @@ def test_one_pass_flow_is_the_reference(random_flow):
     assert_allclose(flow_forward(np, coupling_tables(np, params), Z), Y, rtol=1e-13, atol=1e-13)
 
 
+@pytest.mark.parametrize("derivative", [True, False])
+def test_float32_features_are_the_float64_ones(derivative):
+    # training's float32 features (cosine and sine) against float64's (tangent
+    # of the half angle): equal to float32 rounding, arguments over many periods
+    rng = np.random.default_rng(0)
+    U, freq = rng.uniform(-2, 2, size=(500, 3)), rng.normal(scale=3.0, size=(3, 64))
+    phase = rng.uniform(0, np.pi, size=64)
+    r64, hr64 = _features(U, freq, phase, derivative)
+    r32, hr32 = _features(*(a.astype(np.float32) for a in (U, freq, phase)), derivative)
+    assert r32.dtype == np.float32
+    # float32 arguments of size ~20 carry an absolute error ~20 * 6e-8 into the angle
+    assert_allclose(r32, r64, atol=5e-6)
+    if derivative:
+        assert_allclose(hr32, hr64, atol=5e-6)
+    else:
+        assert hr32 is None and hr64 is None
+
+
 @pytest.mark.parametrize("potential, delta", POTENTIALS)
 def test_field_is_minus_the_inverse_jacobian_times_the_potential_gradient(random_flow,
                                                                           potential, delta):
@@ -94,8 +113,11 @@ def test_the_normalised_latent_motion_has_constant_speed_beyond_delta(random_flo
 def test_the_attractor_is_the_only_zero(random_flow, potential, delta):
     params, Z = random_flow
     zero = np.zeros((1, Z.shape[1]))
+    # the field's latent offset psi(0) - psi(0) is a difference of two float
+    # evaluations (a few eps); the normalised potential divides it by delta
+    gain = 1.0 / delta if potential == "normalized" else 1.0
     assert_allclose(flow_velocity(np, params, zero, potential=potential, delta=delta), 0,
-                    atol=1e-15)
+                    atol=64 * np.finfo(float).eps * gain)
     assert np.all(np.linalg.norm(flow_velocity(np, params, Z, potential=potential,
                                                delta=delta), axis=1) > 0)
     assert latent_distance(params, zero)[0] == 0
