@@ -19,6 +19,7 @@ from plyds_sklearn._core._polynomial import (
     monomial_exponents,
     single_point_monomials,
 )
+from plyds_sklearn.exceptions import DemonstrationWarning
 from plyds_sklearn.safety import SafetyFilter, Sphere
 
 ESTIMATORS = {
@@ -213,8 +214,6 @@ def test_a_safety_filter_moves_its_policy_and_keeps_its_obstacles(fitted, sine):
     # a filter fitted from its own policy: the moved one refits towards the new target
     fitted_filter = SafetyFilter(PolynomialDSRegressor(alpha=2, beta=1), [disc]).fit(
         X, policy.predict(X))
-    from plyds_sklearn.exceptions import DemonstrationWarning
-
     with pytest.warns(DemonstrationWarning):  # the data do not end there: it says so
         refitted = fitted_filter.with_attractor(new).fit(X, policy.predict(X))
     assert_allclose(refitted.policy_.attractor_, new)

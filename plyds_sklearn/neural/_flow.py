@@ -37,8 +37,8 @@ The cosines and sines come from one tangent of the half angle,
 tan(arg / 2)``, one transcendental call instead of two (the identities are
 exact to 4e-16). How fast each is depends on the CPU: in float64, ``tan``
 against ``cos`` and ``sin`` measured 0.12 ms against 2.8 ms for 80 000
-arguments on a machine with AVX-512 (NumPy's vectorised ``tan``), 1.4 ms
-against 1.9 ms on an AVX2 one. In float32 (training) NumPy vectorises
+arguments on a machine with AVX-512 (NumPy's vectorised ``tan``), 6.9 ms
+against 9.1 ms for 400 000 on an AVX2 one. In float32 (training) NumPy vectorises
 ``sin`` and ``cos`` but not ``tan`` on AVX2 (0.65 ms each against 2.2-6.3
 ms for 400 000 arguments), so training takes ``cos`` and ``sin`` directly
 (:func:`_features_float32`). A planar flow (each layer moves one
@@ -353,10 +353,8 @@ def _features(U, freq, phase, derivative=True, buffers=None):
 
 def _features_float32(theta, r, derivative):
     """:func:`_features` from ``theta`` in float32 (training), in place:
-    ``r = cos(theta)^2`` and ``h r = sin(theta) cos(theta)``. NumPy's float32
-    sine and cosine are vectorised where its float32 tangent is not (on the
-    AVX2 reference machine, 1000 x 400 arguments: 0.65 ms each against
-    2.2-6.3 ms for the tangent)."""
+    ``r = cos(theta)^2`` and ``h r = sin(theta) cos(theta)``, from NumPy's
+    float32 sine and cosine (why: the module docstring)."""
     np.cos(theta, out=r)
     if not derivative:
         np.square(r, out=r)
